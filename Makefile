@@ -1,0 +1,81 @@
+# tcss: the entry point. `make run` and `make test` each install what is missing (as root,
+# on Debian 12) and then build; see README.md.
+BUILD      ?= build
+JOBS       ?= $(shell nproc)
+BUILD_TYPE ?= RelWithDebInfo
+DURATION_S ?= 10
+CTEST_ARGS ?=
+
+SOURCES = $(shell git ls-files '*.cpp' '*.hpp' 2>/dev/null || find control hal drivers firmware sim-bus tests -name '*.[ch]pp')
+
+.PHONY: all deps configure build test test-unit test-vcan run bench check-format format tidy \
+        cppcheck asan tsan clean help
+
+all: build
+
+help:
+	@echo "make run          run firmware + simulated peers (DURATION_S=$(DURATION_S)), writes out/"
+	@echo "make test         build and run every test, including the vcan VM test"
+	@echo "make test-unit    unit, component and integration tests only (no VM)"
+	@echo "make test-vcan    the SocketCAN tests inside a qemu VM"
+	@echo "make bench        Google Benchmark binaries, JSON in $(BUILD)/bench/"
+	@echo "make deps build check-format format tidy cppcheck asan tsan clean"
+
+deps:
+	@scripts/deps.sh
+
+$(BUILD)/CMakeCache.txt:
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE)
+
+configure: $(BUILD)/CMakeCache.txt
+
+build: configure
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: deps build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
+	$(MAKE) --no-print-directory test-vcan
+
+test-unit: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -LE vcan $(CTEST_ARGS)
+
+test-vcan: deps
+	@if [ -x tests/vm/run-vcan-tests.sh ]; then tests/vm/run-vcan-tests.sh $(BUILD); \
+	 else echo "test-vcan: tests/vm/run-vcan-tests.sh not present"; exit 1; fi
+
+run: deps build
+	scripts/run.sh --build $(BUILD) --duration $(DURATION_S)
+
+bench: build
+	@mkdir -p $(BUILD)/bench
+	@set -e; for b in $(BUILD)/bench-bin/*_bench; do \
+	  [ -x "$$b" ] || continue; n=$$(basename $$b); echo "== $$n"; \
+	  $$b --benchmark_out=$(BUILD)/bench/$$n.json --benchmark_out_format=json \
+	      --benchmark_repetitions=$${REPS:-5} --benchmark_report_aggregates_only=true; \
+	done; echo "bench: JSON in $(BUILD)/bench/"
+
+check-format:
+	@clang-format --dry-run --Werror $(SOURCES) && echo "check-format: clean"
+
+format:
+	clang-format -i $(SOURCES)
+
+tidy: configure
+	clang-tidy -p $(BUILD) --quiet $(filter %.cpp,$(filter-out tests/%,$(SOURCES)))
+
+cppcheck: configure
+	cppcheck --project=$(BUILD)/compile_commands.json --enable=warning,performance,portability \
+	  --suppress='*:/usr/*' --inline-suppr --error-exitcode=1 -q
+
+asan:
+	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DTCSS_SANITIZE=address
+	cmake --build build-asan -j $(JOBS)
+	cd build-asan && ctest --output-on-failure -j $(JOBS) -LE vcan $(CTEST_ARGS)
+
+tsan:
+	cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=Debug -DTCSS_SANITIZE=thread
+	cmake --build build-tsan -j $(JOBS)
+	cd build-tsan && ctest --output-on-failure -j $(JOBS) -L 'tsan' $(CTEST_ARGS)
+
+clean:
+	rm -rf $(BUILD) build-asan build-tsan build-static out

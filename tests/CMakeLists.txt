@@ -1,0 +1,35 @@
+# Every tests/unit/<name>_test.cpp is one GoogleTest binary; every tests/bench/<name>_bench.cpp
+# one Google Benchmark binary (run by `make bench`, JSON to build/bench/).
+include(GoogleTest)
+set(TCSS_TEST_LIBS tcss_sim tcss_firmware tcss_control tcss_drivers tcss_hal)
+
+file(GLOB TCSS_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
+foreach(src IN LISTS TCSS_UNIT_TESTS)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_link_libraries(${name} PRIVATE ${TCSS_TEST_LIBS} nlohmann_json::nlohmann_json
+                        GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE TCSS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                             TCSS_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+endforeach()
+
+file(GLOB TCSS_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*_bench.cpp)
+foreach(src IN LISTS TCSS_BENCHES)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench-bin)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_link_libraries(${name} PRIVATE ${TCSS_TEST_LIBS} benchmark::benchmark)
+  target_compile_definitions(${name} PRIVATE TCSS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endforeach()
+
+# Script tests (shell or /usr/bin/python3) live in tests/scripts/<name>.sh and are registered
+# here one by one, with the binaries they need as arguments.
+file(GLOB TCSS_SCRIPT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scripts/*_test.sh)
+foreach(src IN LISTS TCSS_SCRIPT_TESTS)
+  get_filename_component(name ${src} NAME_WE)
+  add_test(NAME ${name} COMMAND bash ${src} ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+  set_tests_properties(${name} PROPERTIES LABELS script TIMEOUT 900)
+endforeach()
