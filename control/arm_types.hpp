@@ -9,11 +9,11 @@
 
 namespace tcss::control {
 
-inline constexpr int kArms = 2;       ///< left = 0, right = 1
-inline constexpr int kJoints = 7;     ///< revolute joints per arm
-inline constexpr int kLinks = 7;      ///< link segments per arm (joint i frame to joint i+1 / TCP)
-inline constexpr int kTaskDim = 7;    ///< task coordinates [x y z rx ry rz swivel] (eq. 5.24)
-inline constexpr int kTcpDim = 6;     ///< TCP coordinates without the swivel
+inline constexpr int kArms = 2;     ///< left = 0, right = 1
+inline constexpr int kJoints = 7;   ///< revolute joints per arm
+inline constexpr int kLinks = 7;    ///< link segments per arm (joint i frame to joint i+1 / TCP)
+inline constexpr int kTaskDim = 7;  ///< task coordinates [x y z rx ry rz swivel] (eq. 5.24)
+inline constexpr int kTcpDim = 6;   ///< TCP coordinates without the swivel
 
 enum class Arm : std::uint8_t { kLeft = 0, kRight = 1 };
 

@@ -32,13 +32,13 @@ inline constexpr std::size_t kMaxFilters = 16;
 struct CanBusStats {
   std::uint64_t rx_frames = 0;
   std::uint64_t tx_frames = 0;
-  std::uint64_t tx_full = 0;         ///< try_send returned kEmpty (queue full)
+  std::uint64_t tx_full = 0;  ///< try_send returned kEmpty (queue full)
   std::uint64_t tx_errors = 0;
   std::uint64_t rx_errors = 0;
-  std::uint64_t rx_overflows = 0;    ///< frames the transport lost before we read them
-  std::uint64_t error_frames = 0;    ///< CAN error frames received (CAN_RAW_ERR_FILTER)
+  std::uint64_t rx_overflows = 0;      ///< frames the transport lost before we read them
+  std::uint64_t error_frames = 0;      ///< CAN error frames received (CAN_RAW_ERR_FILTER)
   std::uint32_t last_error_class = 0;  ///< CAN_ERR_* class bits of the last error frame
-  std::uint64_t filtered_out = 0;    ///< frames a software filter rejected (sim transport)
+  std::uint64_t filtered_out = 0;      ///< frames a software filter rejected (sim transport)
 };
 
 /// Options for opening a bus.

@@ -25,7 +25,8 @@ enum CanFrameFlag : std::uint8_t {
 
 struct CanFrame {
   std::uint32_t id = 0;  ///< 11- or 29-bit identifier, without EFF/RTR/ERR flag bits
-  std::uint8_t len = 0;  ///< payload length in bytes (0..8 classical, FD: 0..8,12,16,20,24,32,48,64)
+  std::uint8_t len =
+      0;  ///< payload length in bytes (0..8 classical, FD: 0..8,12,16,20,24,32,48,64)
   std::uint8_t flags = 0;
   std::uint8_t reserved[2] = {0, 0};
   std::int64_t t_rx_ns = 0;  ///< receive timestamp, CLOCK_MONOTONIC (kernel's when available)

@@ -20,7 +20,7 @@ double number(const Json& v, const std::string& what);
 std::vector<double> numbers(const Json& v, const std::string& what, std::size_t n = 0);
 
 /// A rows × cols matrix as an array of rows (rows or cols == 0: any, but rectangular).
-std::vector<std::vector<double>> matrix(const Json& v, const std::string& what, std::size_t rows = 0,
-                                        std::size_t cols = 0);
+std::vector<std::vector<double>> matrix(const Json& v, const std::string& what,
+                                        std::size_t rows = 0, std::size_t cols = 0);
 
 }  // namespace tcss::tool

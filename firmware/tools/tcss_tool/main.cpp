@@ -56,7 +56,8 @@ int main(int argc, char** argv) {
     usage(stderr);
     return fail(std::string("unknown command '") + argv[1] + "'; see tcss-tool --help");
   }
-  const std::string text{std::istreambuf_iterator<char>(std::cin), std::istreambuf_iterator<char>()};
+  const std::string text{std::istreambuf_iterator<char>(std::cin),
+                         std::istreambuf_iterator<char>()};
   Json in;
   try {
     in = Json::parse(text);
