@@ -60,6 +60,10 @@ class CanBus {
   [[nodiscard]] virtual IoResult try_receive(CanFrame& frame) noexcept = 0;
   /// A file descriptor that becomes readable when a frame is pending, or -1 (poll()-able).
   [[nodiscard]] virtual int poll_fd() const noexcept { return -1; }
+  /// Waits up to timeout_ns until a frame may be pending (true) or the time ran out (false).
+  /// The rx task's one blocking call; never called by the control task. The default polls
+  /// poll_fd(), or sleeps for the timeout when there is none.
+  [[nodiscard]] virtual bool wait_for_frame(std::int64_t timeout_ns) noexcept;
   [[nodiscard]] virtual const CanBusStats& stats() const noexcept = 0;
   [[nodiscard]] virtual const char* name() const noexcept = 0;
   /// errno of the last kError, 0 if none.

@@ -1,0 +1,153 @@
+#include "firmware/control_cycle.hpp"
+
+namespace tcss::firmware {
+
+using drivers::CodecStatus;
+using drivers::JointSample;
+
+namespace {
+constexpr int kSensor = static_cast<int>(drivers::BusId::kSensor);
+constexpr int kController = static_cast<int>(drivers::BusId::kController);
+constexpr int kAxes = static_cast<int>(drivers::BusId::kAxes);
+// Frames drained per bus per tick: bounded work even under a flood (the rest waits).
+constexpr int kMaxFramesPerTick = 256;
+}  // namespace
+
+ControlCycle::ControlCycle(const CycleConfig& cfg, std::array<RxRing*, kBuses> rx,
+                           hal::CanBus& axes_bus, TelemetryRing& telemetry, FrameTap* tap) noexcept
+    : cfg_(cfg),
+      rx_(rx),
+      axes_bus_(axes_bus),
+      telemetry_(telemetry),
+      tap_(tap),
+      controller_(cfg.controller_timeouts),
+      axes_(cfg.axes_timeouts) {}
+
+void ControlCycle::count_rx_drop_from_rx(int bus, std::uint64_t n) noexcept {
+  rx_drops_[bus].fetch_add(n, std::memory_order_relaxed);
+}
+
+void ControlCycle::dispatch(int bus, const hal::CanFrame& f) noexcept {
+  BusCounters& c = record_.bus[bus];
+  ++c.rx;
+  if (f.is_error()) return;  // counted by the transport; the supervisor sees bus_error
+  bool handled = false;
+  if (bus == kController) handled = controller_.on_frame(f);
+  if (bus == kAxes) handled = axes_.on_frame(f);
+  // The sensor bus has no driver in this build: its frames count as unknown.
+  if (!handled) ++c.unknown_id;
+}
+
+void ControlCycle::drain_inputs(std::int64_t t_due_ns) noexcept {
+  for (int bus = 0; bus < kBuses; ++bus) {
+    RxRing* ring = rx_[bus];
+    if (ring == nullptr) continue;
+    for (int n = 0; n < kMaxFramesPerTick; ++n) {
+      const hal::CanFrame* f = ring->front();
+      // A frame stamped after this tick's logical time belongs to a later tick.
+      if (f == nullptr || f->t_rx_ns > t_due_ns) break;
+      dispatch(bus, *f);
+      ring->pop();
+    }
+  }
+}
+
+bool ControlCycle::send(int arm, const JointSample& s) noexcept {
+  hal::CanFrame f;
+  if (axes_.encode_setpoint(arm, s, f) != CodecStatus::kOk) {
+    ++record_.bus[kAxes].invalid;
+    return false;
+  }
+  // One immediate retry when the queue is full (vcan's default txqueuelen is 0); a set point
+  // that still cannot go out is counted as dropped: sending it a tick late would be wrong.
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    const hal::IoResult r = axes_bus_.try_send(f);
+    if (r == hal::IoResult::kOk) {
+      ++record_.bus[kAxes].tx;
+      if (tap_ != nullptr) tap_->on_tx(kAxes, f, record_.t_wake_ns);
+      last_sent_[arm] = s;
+      have_sent_[arm] = true;
+      return true;
+    }
+    if (r == hal::IoResult::kError) break;
+  }
+  ++tx_dropped_;
+  tx_failed_this_tick_ = true;
+  return false;
+}
+
+void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) noexcept {
+  record_.tick = tick.index;
+  record_.t_due_ns = tick.t_due_ns;
+  record_.t_wake_ns = tick.t_wake_ns;
+  record_.latency_ns = tick.latency_ns;
+  record_.catch_up = tick.catch_up;
+  record_.skipped_before = tick.skipped_before;
+  record_.setpoints_forwarded = 0;
+  record_.hold_frames = 0;
+  tx_failed_this_tick_ = false;
+
+  // 1. inputs
+  drain_inputs(tick.t_due_ns);
+  // 2. links
+  controller_.update(tick.t_due_ns);
+  axes_.update(tick.t_due_ns);
+  // 3. supervise
+  drivers::JointStreamRx& sp = controller_.setpoints();
+  SupervisorInputs in;
+  for (int arm = 0; arm < 2; ++arm) {
+    in.controller[arm] = sp.state(arm);
+    in.axes[arm] = axes_.feedback().state(arm);
+    in.have_setpoint[arm] = sp.has_latest(arm);
+  }
+  supervisor_.set_tick(tick.index);
+  SupervisorOutput sv = supervisor_.update(in);
+  // 4.–5. set points and outputs
+  for (int arm = 0; arm < 2; ++arm) {
+    if (sv.reaction[arm] == Reaction::kPassThrough) {
+      // eqs. (5.6)–(5.7): no modification; each set point of this tick, in order.
+      for (int i = 0; i < sp.pending(arm); ++i) {
+        JointSample s = sp.sample(arm, i);
+        s.flags = 0;
+        if (send(arm, s)) ++record_.setpoints_forwarded;
+      }
+    } else if (sv.reaction[arm] == Reaction::kHold) {
+      JointSample s = have_sent_[arm] ? last_sent_[arm] : sp.latest(arm);
+      s.qdot_urad_s.fill(0);
+      s.flags = drivers::kJointHold;
+      if (send(arm, s)) ++record_.hold_frames;
+    }
+  }
+  sp.clear_tick();
+  axes_.feedback().clear_tick();
+  if (tx_failed_this_tick_) {
+    // Reported on the next tick's supervision; a send failure is not a reason to stop.
+    in.tx_failed = true;
+    sv = supervisor_.update(in);
+  }
+  // 6. telemetry
+  const auto& ctr = sp.counters();
+  const auto& fb = axes_.feedback().counters();
+  record_.bus[kController].crc_errors = ctr.crc_errors;
+  record_.bus[kController].counter_errors = ctr.counter_errors;
+  record_.bus[kController].invalid = ctr.bad_length + ctr.out_of_range + ctr.reserved_bits;
+  record_.bus[kAxes].crc_errors = fb.crc_errors;
+  record_.bus[kAxes].counter_errors = fb.counter_errors;
+  for (int bus = 0; bus < kBuses; ++bus) {
+    record_.bus[bus].dropped = rx_drops_[bus].load(std::memory_order_relaxed) +
+                               (bus == kAxes ? tx_dropped_ : 0);
+  }
+  for (int arm = 0; arm < 2; ++arm) {
+    record_.reaction[arm] = sv.reaction[arm];
+    record_.controller_state[arm] = static_cast<std::uint8_t>(sp.state(arm));
+    record_.axes_state[arm] = static_cast<std::uint8_t>(axes_.feedback().state(arm));
+  }
+  record_.faults = sv.faults;
+  const std::int64_t t_end = clock.now_ns();
+  record_.exec_ns = t_end - tick.t_wake_ns;
+  record_.deadline_miss = t_end > tick.t_due_ns + cfg_.period_ns;
+  record_.t_publish_ns = t_end;
+  (void)telemetry_.try_push(record_);  // a full ring counts a drop (telemetry_drops())
+}
+
+}  // namespace tcss::firmware

@@ -1,0 +1,84 @@
+// ControlCycle: the firmware's 4 ms tick, in a fixed phase order (docs/architecture.md):
+//
+//   1. inputs    drain each bus's rx ring of the frames stamped up to the tick's due time
+//                (inputs are assigned to ticks by timestamp, not by arrival) and hand them to
+//                the drivers (decode, E2E check)
+//   2. links     advance the link state machines to the tick's logical time
+//   3. supervise safety supervisor: reactions and latched faults
+//   4. setpoints the set-point law; for now the pass-through of eqs. (5.6)–(5.7):
+//                q_ref = q_ref_ic, qdot_ref = qdot_ref_ic, every controller set point forwarded
+//                unmodified and in order; or the supervisor's hold
+//   5. outputs   encode and send to the axes bus
+//   6. telemetry publish the tick's CycleRecord
+//
+// The step depends only on its state, the tick's logical time and the frames assigned to it,
+// so the same cycle runs under the real-time runner, in lockstep, and in tests on a fake clock.
+// Everything is allocated at construction. All member functions called per tick are @rt_safe.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "drivers/axes/axes_link.hpp"
+#include "drivers/controller/controller_link.hpp"
+#include "firmware/frame_tap.hpp"
+#include "firmware/supervisor.hpp"
+#include "firmware/telemetry.hpp"
+#include "hal/can_bus.hpp"
+#include "hal/periodic_timer.hpp"
+#include "hal/spsc_ring.hpp"
+
+namespace tcss::firmware {
+
+/// Ring between one bus's rx task (producer) and the control task (consumer).
+using RxRing = hal::SpscRing<hal::CanFrame, 512>;
+
+struct CycleConfig {
+  std::int64_t period_ns = 4'000'000;
+  drivers::StreamTimeouts controller_timeouts{};
+  drivers::StreamTimeouts axes_timeouts{};
+};
+
+class ControlCycle {
+ public:
+  /// `rx` holds one ring per bus (sensor, controller, axes); `axes_bus` is where set points go.
+  ControlCycle(const CycleConfig& cfg, std::array<RxRing*, kBuses> rx, hal::CanBus& axes_bus,
+               TelemetryRing& telemetry, FrameTap* tap) noexcept;
+
+  /// @rt_safe Runs one tick. `t_now` reads the clock (for the execution time only).
+  void run_tick(const hal::TickInfo& tick, const hal::Clock& clock) noexcept;
+
+  /// Counters kept by the rx tasks (ring drops, transport overflows) are added by them here.
+  /// @rt_safe Called by the rx task of `bus` only.
+  void count_rx_drop_from_rx(int bus, std::uint64_t n) noexcept;
+
+  [[nodiscard]] const CycleRecord& last_record() const noexcept { return record_; }
+  [[nodiscard]] const SafetySupervisor& supervisor() const noexcept { return supervisor_; }
+  [[nodiscard]] const drivers::controller::ControllerLink& controller() const noexcept {
+    return controller_;
+  }
+  [[nodiscard]] const drivers::axes::AxesLink& axes() const noexcept { return axes_; }
+  [[nodiscard]] std::uint64_t telemetry_drops() const noexcept { return telemetry_.drops(); }
+
+ private:
+  void drain_inputs(std::int64_t t_due_ns) noexcept;
+  void dispatch(int bus, const hal::CanFrame& f) noexcept;
+  bool send(int arm, const drivers::JointSample& s) noexcept;
+
+  CycleConfig cfg_;
+  std::array<RxRing*, kBuses> rx_;
+  hal::CanBus& axes_bus_;
+  TelemetryRing& telemetry_;
+  FrameTap* tap_;
+  drivers::controller::ControllerLink controller_;
+  drivers::axes::AxesLink axes_;
+  SafetySupervisor supervisor_;
+  std::array<drivers::JointSample, 2> last_sent_{};
+  std::array<bool, 2> have_sent_{false, false};
+  std::array<std::atomic<std::uint64_t>, kBuses> rx_drops_{};  // written by rx tasks
+  std::uint64_t tx_dropped_ = 0;
+  bool tx_failed_this_tick_ = false;
+  CycleRecord record_{};
+};
+
+}  // namespace tcss::firmware

@@ -1,0 +1,41 @@
+#include "firmware/supervisor.hpp"
+
+#include <bit>
+
+namespace tcss::firmware {
+
+using drivers::LinkState;
+
+void SafetySupervisor::raise(std::uint32_t bit, SupervisorOutput& out) noexcept {
+  if ((faults_ & bit) == 0) {
+    faults_ |= bit;
+    out.new_faults |= bit;
+    raised_at_[std::countr_zero(bit)] = tick_;
+  }
+}
+
+SupervisorOutput SafetySupervisor::update(const SupervisorInputs& in) noexcept {
+  SupervisorOutput out;
+  bool stale = false;
+  for (int arm = 0; arm < 2; ++arm) {
+    if (in.controller[arm] == LinkState::kLost) raise(kFaultControllerLost, out);
+    if (in.controller[arm] == LinkState::kStale) stale = true;
+    if (in.axes[arm] == LinkState::kLost) raise(kFaultAxesLost, out);
+  }
+  if (in.tx_failed) raise(kFaultTxFailed, out);
+  if (in.bus_error) raise(kFaultBusError, out);
+  const bool latched_hold = (faults_ & (kFaultControllerLost | kFaultAxesLost)) != 0;
+  for (int arm = 0; arm < 2; ++arm) {
+    if (!in.have_setpoint[arm]) {
+      out.reaction[arm] = Reaction::kIdle;
+    } else if (latched_hold || stale) {
+      out.reaction[arm] = Reaction::kHold;
+    } else {
+      out.reaction[arm] = Reaction::kPassThrough;
+    }
+  }
+  out.faults = faults_;
+  return out;
+}
+
+}  // namespace tcss::firmware

@@ -1,0 +1,51 @@
+// The safety supervisor: turns link states and bus health into a reaction per arm and
+// latched faults (docs/safety.md). Pure logic, called by the control task every tick.
+//
+//   controller set points stale (one cycle missing)  → hold both arms until frames return
+//   controller set points lost (three cycles missing) → fault controller_lost, hold latched
+//   axes feedback lost (three cycles missing)          → fault axes_lost, hold latched
+//   set point not sendable (tx queue full twice)       → fault tx_failed (reported)
+// Holding means: the last position set point sent to that arm, zero velocity, flag kJointHold.
+// Both arms hold together: the two streams come from one controller and a dual-arm task
+// couples the arms. A latched fault is cleared only by restarting the firmware.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "drivers/joint_stream/stream_monitor.hpp"
+#include "firmware/telemetry.hpp"
+
+namespace tcss::firmware {
+
+struct SupervisorInputs {
+  std::array<drivers::LinkState, 2> controller{};
+  std::array<drivers::LinkState, 2> axes{};
+  std::array<bool, 2> have_setpoint{};  ///< a controller set point was ever received
+  bool tx_failed = false;
+  bool bus_error = false;
+};
+
+struct SupervisorOutput {
+  std::array<Reaction, 2> reaction{};
+  std::uint32_t faults = 0;      ///< latched
+  std::uint32_t new_faults = 0;  ///< raised this tick
+};
+
+class SafetySupervisor {
+ public:
+  /// @rt_safe
+  SupervisorOutput update(const SupervisorInputs& in) noexcept;
+  [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
+  /// Tick index at which each fault was first raised (valid where the bit is set).
+  [[nodiscard]] std::uint64_t raised_at(int bit) const noexcept { return raised_at_[bit]; }
+  void set_tick(std::uint64_t tick) noexcept { tick_ = tick; }
+
+ private:
+  void raise(std::uint32_t bit, SupervisorOutput& out) noexcept;
+  std::uint32_t faults_ = 0;
+  std::uint64_t tick_ = 0;
+  std::array<std::uint64_t, kFaultCount> raised_at_{};
+};
+
+}  // namespace tcss::firmware

@@ -1,0 +1,70 @@
+// Telemetry: one CycleRecord per 4 ms tick, pushed by the control task into a ring that the
+// low-priority telemetry task drains (STYLE.md 6, 9). Overruns are data: every record carries
+// its tick's wake-up latency, execution time and counters.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "drivers/e2e/frame_spec.hpp"
+#include "hal/spsc_ring.hpp"
+
+namespace tcss::firmware {
+
+inline constexpr int kBuses = drivers::kBusCount;
+
+/// Faults, latched by the safety supervisor (bit set in CycleRecord::faults).
+enum Fault : std::uint32_t {
+  kFaultControllerLost = 1u << 0,  ///< set-point stream missing 3 cycles (latched hold)
+  kFaultAxesLost = 1u << 1,        ///< axes feedback missing 3 cycles (latched hold)
+  kFaultTxFailed = 1u << 2,        ///< a set point could not be sent to the axes bus
+  kFaultBusError = 1u << 3,        ///< a bus reported an error (error frame or I/O error)
+};
+inline constexpr int kFaultCount = 4;
+[[nodiscard]] constexpr const char* fault_name(int bit) noexcept {
+  constexpr const char* kNames[kFaultCount] = {"controller_lost", "axes_lost", "tx_failed",
+                                               "bus_error"};
+  return bit >= 0 && bit < kFaultCount ? kNames[bit] : "unknown";
+}
+
+/// What the supervisor told the set-point stage to do this tick (per arm).
+enum class Reaction : std::uint8_t {
+  kIdle,         ///< no set point yet: nothing to send
+  kPassThrough,  ///< forward the controller's set points (eqs. 5.6–5.7)
+  kHold,         ///< hold the last position set point with zero velocity
+};
+
+/// Frame counters of one bus as the firmware sees them (cumulative).
+struct BusCounters {
+  std::uint64_t rx = 0;              ///< frames taken from the bus
+  std::uint64_t tx = 0;              ///< frames sent on the bus
+  std::uint64_t dropped = 0;         ///< frames lost: ring full, transport overflow, tx full
+  std::uint64_t crc_errors = 0;
+  std::uint64_t counter_errors = 0;
+  std::uint64_t unknown_id = 0;      ///< frames with an ID no driver on this bus handles
+  std::uint64_t invalid = 0;         ///< bad length, out-of-range values, reserved bits
+};
+
+struct CycleRecord {
+  std::uint64_t tick = 0;
+  std::int64_t t_due_ns = 0;
+  std::int64_t t_wake_ns = 0;
+  std::int64_t latency_ns = 0;  ///< wake-up latency
+  std::int64_t exec_ns = 0;     ///< time from wake-up to the end of the tick's work
+  std::int64_t t_publish_ns = 0;
+  bool catch_up = false;
+  bool deadline_miss = false;   ///< the tick's work ended after t_due + period
+  std::uint32_t skipped_before = 0;
+  std::uint32_t faults = 0;     ///< latched Fault bits
+  std::array<Reaction, 2> reaction{};
+  std::array<std::uint8_t, 2> controller_state{};  ///< drivers::LinkState per arm
+  std::array<std::uint8_t, 2> axes_state{};
+  std::uint16_t setpoints_forwarded = 0;  ///< this tick
+  std::uint16_t hold_frames = 0;          ///< this tick
+  std::array<BusCounters, kBuses> bus{};  ///< cumulative
+};
+
+/// Ring between the control task (producer) and the telemetry task (consumer).
+using TelemetryRing = hal::SpscRing<CycleRecord, 1024>;
+
+}  // namespace tcss::firmware
