@@ -3,7 +3,8 @@
 file(GLOB TCSS_FIRMWARE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER TCSS_FIRMWARE_SOURCES EXCLUDE REGEX ".*/main_[^/]*\\.cpp$")
 tcss_library(tcss_firmware ${TCSS_INCLUDE_ROOT_firmware} ${TCSS_FIRMWARE_SOURCES})
-target_link_libraries(tcss_firmware ${TCSS_LIB_SCOPE} tcss_control tcss_drivers tcss_hal)
+target_link_libraries(tcss_firmware ${TCSS_LIB_SCOPE} tcss_control tcss_drivers tcss_hal
+                      nlohmann_json::nlohmann_json)
 
 foreach(main_src IN ITEMS main_firmware.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${main_src})

@@ -134,8 +134,8 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
   record_.bus[kAxes].crc_errors = fb.crc_errors;
   record_.bus[kAxes].counter_errors = fb.counter_errors;
   for (int bus = 0; bus < kBuses; ++bus) {
-    record_.bus[bus].dropped = rx_drops_[bus].load(std::memory_order_relaxed) +
-                               (bus == kAxes ? tx_dropped_ : 0);
+    record_.bus[bus].dropped =
+        rx_drops_[bus].load(std::memory_order_relaxed) + (bus == kAxes ? tx_dropped_ : 0);
   }
   for (int arm = 0; arm < 2; ++arm) {
     record_.reaction[arm] = sv.reaction[arm];

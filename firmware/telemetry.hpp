@@ -36,13 +36,13 @@ enum class Reaction : std::uint8_t {
 
 /// Frame counters of one bus as the firmware sees them (cumulative).
 struct BusCounters {
-  std::uint64_t rx = 0;              ///< frames taken from the bus
-  std::uint64_t tx = 0;              ///< frames sent on the bus
-  std::uint64_t dropped = 0;         ///< frames lost: ring full, transport overflow, tx full
+  std::uint64_t rx = 0;       ///< frames taken from the bus
+  std::uint64_t tx = 0;       ///< frames sent on the bus
+  std::uint64_t dropped = 0;  ///< frames lost: ring full, transport overflow, tx full
   std::uint64_t crc_errors = 0;
   std::uint64_t counter_errors = 0;
-  std::uint64_t unknown_id = 0;      ///< frames with an ID no driver on this bus handles
-  std::uint64_t invalid = 0;         ///< bad length, out-of-range values, reserved bits
+  std::uint64_t unknown_id = 0;  ///< frames with an ID no driver on this bus handles
+  std::uint64_t invalid = 0;     ///< bad length, out-of-range values, reserved bits
 };
 
 struct CycleRecord {
@@ -53,9 +53,9 @@ struct CycleRecord {
   std::int64_t exec_ns = 0;     ///< time from wake-up to the end of the tick's work
   std::int64_t t_publish_ns = 0;
   bool catch_up = false;
-  bool deadline_miss = false;   ///< the tick's work ended after t_due + period
+  bool deadline_miss = false;  ///< the tick's work ended after t_due + period
   std::uint32_t skipped_before = 0;
-  std::uint32_t faults = 0;     ///< latched Fault bits
+  std::uint32_t faults = 0;  ///< latched Fault bits
   std::array<Reaction, 2> reaction{};
   std::array<std::uint8_t, 2> controller_state{};  ///< drivers::LinkState per arm
   std::array<std::uint8_t, 2> axes_state{};

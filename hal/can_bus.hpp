@@ -46,6 +46,7 @@ struct CanBusOptions {
   bool fd = true;                ///< accept and send CAN FD frames
   bool receive_own = false;      ///< deliver own sent frames back (CAN_RAW_RECV_OWN_MSGS)
   bool error_frames = true;      ///< subscribe to error frames (CAN_RAW_ERR_FILTER)
+  bool rx_enabled = true;        ///< false: a send-only handle that receives nothing
   std::size_t filter_count = 0;  ///< 0: receive everything
   CanFilter filters[kMaxFilters]{};
 };

@@ -24,7 +24,9 @@ std::int64_t realtime_now_ns() noexcept {
   return to_ns(ts);
 }
 
-std::int64_t MonotonicClock::now_ns() const noexcept { return monotonic_now_ns(); }
+std::int64_t MonotonicClock::now_ns() const noexcept {
+  return monotonic_now_ns();
+}
 
 std::int64_t MonotonicClock::sleep_until_ns(std::int64_t t_ns) noexcept {
   timespec ts{};

@@ -94,6 +94,7 @@ class MemoryCanHub {
         if (!ep.opt_.receive_own) continue;
         g.flags = static_cast<std::uint8_t>(g.flags | kFlagEcho);
       }
+      if (!ep.opt_.rx_enabled) continue;
       if ((g.is_fd() && !ep.opt_.fd) || !passes_filters(ep.opt_, g)) {
         ++ep.stats_.filtered_out;
         continue;

@@ -16,19 +16,19 @@
 namespace tcss::hal {
 
 struct TickInfo {
-  std::uint64_t index = 0;         ///< logical tick number k
-  std::int64_t t_due_ns = 0;       ///< t0 + k·period
-  std::int64_t t_wake_ns = 0;      ///< when the timer returned
-  std::int64_t latency_ns = 0;     ///< t_wake - t_due (≥ 0)
-  bool catch_up = false;           ///< run without sleeping to make up for a late wake-up
+  std::uint64_t index = 0;           ///< logical tick number k
+  std::int64_t t_due_ns = 0;         ///< t0 + k·period
+  std::int64_t t_wake_ns = 0;        ///< when the timer returned
+  std::int64_t latency_ns = 0;       ///< t_wake - t_due (≥ 0)
+  bool catch_up = false;             ///< run without sleeping to make up for a late wake-up
   std::uint32_t skipped_before = 0;  ///< ticks skipped just before this one
 };
 
 struct TimerStats {
   std::uint64_t ticks = 0;
-  std::uint64_t late_wakeups = 0;     ///< wake-ups later than late_threshold_ns
-  std::uint64_t catch_up_ticks = 0;   ///< ticks run back to back after a late wake-up
-  std::uint64_t skipped_ticks = 0;    ///< ticks never run (beyond max_catch_up)
+  std::uint64_t late_wakeups = 0;    ///< wake-ups later than late_threshold_ns
+  std::uint64_t catch_up_ticks = 0;  ///< ticks run back to back after a late wake-up
+  std::uint64_t skipped_ticks = 0;   ///< ticks never run (beyond max_catch_up)
   std::int64_t max_latency_ns = 0;
 };
 

@@ -48,7 +48,9 @@ using sim_detail::Slot;
 
 namespace {
 
-std::string shm_name(const std::string& bus) { return "/tcss-bus-" + bus; }
+std::string shm_name(const std::string& bus) {
+  return "/tcss-bus-" + bus;
+}
 
 bool valid_bus_name(const std::string& name) {
   if (name.empty() || name.size() > 32) return false;
@@ -67,9 +69,13 @@ long futex(std::atomic<std::uint32_t>* addr, int op, std::uint32_t val, const ti
 
 }  // namespace
 
-SimCanBus::~SimCanBus() { close(); }
+SimCanBus::~SimCanBus() {
+  close();
+}
 
-bool SimCanBus::unlink(const std::string& name) { return shm_unlink(shm_name(name).c_str()) == 0; }
+bool SimCanBus::unlink(const std::string& name) {
+  return shm_unlink(shm_name(name).c_str()) == 0;
+}
 
 bool SimCanBus::open(const std::string& name, const CanBusOptions& opt) {
   close();
@@ -97,7 +103,7 @@ bool SimCanBus::open(const std::string& name, const CanBusOptions& opt) {
   }
   if (!creator) {
     // The creator may still be sizing the segment: wait (bounded) for the full size.
-    struct stat st{};
+    struct stat st {};
     for (int i = 0; i < 2000; ++i) {
       if (::fstat(fd, &st) == 0 && static_cast<std::size_t>(st.st_size) >= sizeof(Segment)) break;
       ::usleep(1000);
@@ -156,8 +162,8 @@ IoResult SimCanBus::try_send(const CanFrame& frame) noexcept {
     last_errno_ = EBADF;
     return IoResult::kError;
   }
-  const bool bad_len = frame.is_fd() ? (!valid_fd_len(frame.len) || !opt_.fd)
-                                     : frame.len > kCanMaxDlen;
+  const bool bad_len =
+      frame.is_fd() ? (!valid_fd_len(frame.len) || !opt_.fd) : frame.len > kCanMaxDlen;
   if (bad_len) {
     ++stats_.tx_errors;
     last_errno_ = EINVAL;
@@ -191,6 +197,7 @@ IoResult SimCanBus::try_receive(CanFrame& frame) noexcept {
     last_errno_ = EBADF;
     return IoResult::kError;
   }
+  if (!opt_.rx_enabled) return IoResult::kEmpty;
   // Bounded: at most kSlots slots are examined per call (own and filtered frames are skipped).
   for (std::size_t guard = 0; guard < kSlots; ++guard) {
     const std::uint64_t write = seg_->write_index.load(std::memory_order_acquire);

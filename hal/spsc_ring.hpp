@@ -61,7 +61,9 @@ class SpscRing {
   }
 
   /// @rt_safe Consumer side: removes the element front() returned. Only after a non-null front().
-  void pop() noexcept { tail_.store(tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release); }
+  void pop() noexcept {
+    tail_.store(tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
+  }
 
   /// Elements currently held (approximate while the other side runs).
   [[nodiscard]] std::size_t size() const noexcept {
@@ -69,7 +71,9 @@ class SpscRing {
   }
   [[nodiscard]] bool empty() const noexcept { return size() == 0; }
   /// Pushes refused because the ring was full, since construction. Any thread may read it.
-  [[nodiscard]] std::uint64_t drops() const noexcept { return drops_.load(std::memory_order_relaxed); }
+  [[nodiscard]] std::uint64_t drops() const noexcept {
+    return drops_.load(std::memory_order_relaxed);
+  }
 
  private:
   // Producer-owned line: write index and the producer's cached view of the read index.

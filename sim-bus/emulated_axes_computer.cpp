@@ -41,7 +41,8 @@ int EmulatedAxesComputer::step(std::uint32_t seq, std::int64_t t_ns, hal::CanBus
     for (int j = 0; j < 7; ++j) {
       const double q = s.q_rad(j);
       const double qd = s.qdot_rad_s(j);
-      if (q < lim_.q_min_rad[arm][j] || q > lim_.q_max_rad[arm][j]) flags |= drivers::kJointPosLimit;
+      if (q < lim_.q_min_rad[arm][j] || q > lim_.q_max_rad[arm][j])
+        flags |= drivers::kJointPosLimit;
       if (qd > lim_.qdot_max_rad_s[arm][j] || qd < -lim_.qdot_max_rad_s[arm][j]) {
         flags |= drivers::kJointVelLimit;
       }

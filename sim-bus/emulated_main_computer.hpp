@@ -23,12 +23,6 @@ struct TrajectoryParams {
 /// A gentle default: amplitudes 0.05–0.2 rad at 0.1–0.3 Hz around a YuMi-like home pose.
 TrajectoryParams default_trajectory() noexcept;
 
-struct SentSetpoint {
-  std::uint32_t seq;
-  int arm;
-  drivers::JointSample sample;
-};
-
 class EmulatedMainComputer {
  public:
   explicit EmulatedMainComputer(const TrajectoryParams& p) noexcept : p_(p) {}
@@ -40,9 +34,7 @@ class EmulatedMainComputer {
   /// The set point of `arm` at time t_s (what step() sends, before quantisation).
   void reference(int arm, double t_s, double* q_rad, double* qdot_rad_s) const noexcept;
 
-  [[nodiscard]] const drivers::JointSample& last_sent(int arm) const noexcept {
-    return last_[arm];
-  }
+  [[nodiscard]] const drivers::JointSample& last_sent(int arm) const noexcept { return last_[arm]; }
   [[nodiscard]] std::uint64_t sent() const noexcept { return sent_; }
   [[nodiscard]] std::uint64_t send_failures() const noexcept { return failures_; }
 

@@ -32,8 +32,7 @@ inline constexpr std::uint32_t kFilterMask = 0x7F0;
 
 inline constexpr FrameSpec kFrames[] = {
     {"AxesSetpointL", kSetpointLeftId, 64, true, BusId::kAxes, "TCSS", kSetpointLeftDataId, 4000},
-    {"AxesSetpointR", kSetpointRightId, 64, true, BusId::kAxes, "TCSS", kSetpointRightDataId,
-     4000},
+    {"AxesSetpointR", kSetpointRightId, 64, true, BusId::kAxes, "TCSS", kSetpointRightDataId, 4000},
     {"AxesFeedbackL", kFeedbackLeftId, 64, true, BusId::kAxes, "AxesComputer", kFeedbackLeftDataId,
      4000},
     {"AxesFeedbackR", kFeedbackRightId, 64, true, BusId::kAxes, "AxesComputer",
@@ -50,9 +49,9 @@ class AxesLink {
   /// @rt_safe Encodes the set point of `arm` with the next counter value.
   [[nodiscard]] CodecStatus encode_setpoint(int arm, JointSample s, hal::CanFrame& out) noexcept {
     s.counter = tx_counter_[arm];
-    const CodecStatus st = encode_joint_frame(arm == 0 ? kSetpointLeftId : kSetpointRightId,
-                                              arm == 0 ? kSetpointLeftDataId : kSetpointRightDataId,
-                                              s, out);
+    const CodecStatus st =
+        encode_joint_frame(arm == 0 ? kSetpointLeftId : kSetpointRightId,
+                           arm == 0 ? kSetpointLeftDataId : kSetpointRightDataId, s, out);
     if (st == CodecStatus::kOk) ++tx_counter_[arm];
     return st;
   }

@@ -42,7 +42,8 @@ std::uint16_t crc16_ccitt(const std::uint8_t* data, std::size_t n, std::uint16_t
 }
 
 std::uint8_t crc8_j1850_update(const std::uint8_t* data, std::size_t n, std::uint8_t crc) noexcept {
-  for (std::size_t i = 0; i < n; ++i) crc = kCrc8Table[crc ^ data[i]];
+  for (std::size_t i = 0; i < n; ++i)
+    crc = kCrc8Table[crc ^ data[i]];
   return crc;
 }
 

@@ -54,8 +54,7 @@ class E2eCounterCheck {
       last_ = counter;
       return E2eStatus::kFirst;
     }
-    const std::uint16_t delta =
-        static_cast<std::uint16_t>((counter + modulus_ - last_) % modulus_);
+    const std::uint16_t delta = static_cast<std::uint16_t>((counter + modulus_ - last_) % modulus_);
     if (delta == 0) return E2eStatus::kRepeated;
     last_ = counter;
     if (delta == 1) return E2eStatus::kOk;

@@ -10,13 +10,13 @@ enum class BusId : std::uint8_t { kSensor = 0, kController = 1, kAxes = 2 };
 inline constexpr int kBusCount = 3;
 
 struct FrameSpec {
-  const char* name;      ///< message name in the .dbc
-  std::uint32_t id;      ///< 11-bit CAN ID
-  std::uint8_t len;      ///< payload bytes
-  bool fd;               ///< CAN FD frame
+  const char* name;  ///< message name in the .dbc
+  std::uint32_t id;  ///< 11-bit CAN ID
+  std::uint8_t len;  ///< payload bytes
+  bool fd;           ///< CAN FD frame
   BusId bus;
-  const char* sender;    ///< transmitting node in the .dbc
-  std::uint16_t data_id; ///< E2E data ID entering the CRC
+  const char* sender;       ///< transmitting node in the .dbc
+  std::uint16_t data_id;    ///< E2E data ID entering the CRC
   std::uint32_t period_us;  ///< nominal period, for the bus budget (0: event-driven)
 };
 

@@ -7,10 +7,11 @@
 namespace tcss::drivers {
 namespace {
 
-constexpr std::uint8_t kKnownFlags = kJointHold | kJointModified | kJointPosLimit |
-                                     kJointVelLimit | kJointAccLimit | kJointFault;
+constexpr std::uint8_t kKnownFlags =
+    kJointHold | kJointModified | kJointPosLimit | kJointVelLimit | kJointAccLimit | kJointFault;
 constexpr std::int32_t kPosMaxRaw = static_cast<std::int32_t>(kJointPosMaxAbsRad / kJointPosLsbRad);
-constexpr std::int32_t kVelMaxRaw = static_cast<std::int32_t>(kJointVelMaxAbsRadS / kJointVelLsbRadS);
+constexpr std::int32_t kVelMaxRaw =
+    static_cast<std::int32_t>(kJointVelMaxAbsRadS / kJointVelLsbRadS);
 static_assert(kPosMaxRaw > 0 && kVelMaxRaw > 0);
 static_assert(8 + 4 * kStreamJoints * 2 == kJointFrameLen, "joint frame layout fills 64 bytes");
 

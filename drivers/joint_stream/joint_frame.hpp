@@ -41,15 +41,12 @@ enum JointFrameFlag : std::uint8_t {
 
 /// The fields of every joint-stream frame, as the .dbc declares them.
 inline constexpr SignalSpec kJointFrameSignals[] = {
-    {"CRC", 0, 16, false, 1.0},      {"Counter", 16, 8, false, 1.0},
-    {"Flags", 24, 8, false, 1.0},    {"Seq", 32, 32, false, 1.0},
-    {"Q0", 64, 32, true, 1e-6},      {"Q1", 96, 32, true, 1e-6},
-    {"Q2", 128, 32, true, 1e-6},     {"Q3", 160, 32, true, 1e-6},
-    {"Q4", 192, 32, true, 1e-6},     {"Q5", 224, 32, true, 1e-6},
-    {"Q6", 256, 32, true, 1e-6},     {"Qd0", 288, 32, true, 1e-6},
-    {"Qd1", 320, 32, true, 1e-6},    {"Qd2", 352, 32, true, 1e-6},
-    {"Qd3", 384, 32, true, 1e-6},    {"Qd4", 416, 32, true, 1e-6},
-    {"Qd5", 448, 32, true, 1e-6},    {"Qd6", 480, 32, true, 1e-6},
+    {"CRC", 0, 16, false, 1.0},   {"Counter", 16, 8, false, 1.0}, {"Flags", 24, 8, false, 1.0},
+    {"Seq", 32, 32, false, 1.0},  {"Q0", 64, 32, true, 1e-6},     {"Q1", 96, 32, true, 1e-6},
+    {"Q2", 128, 32, true, 1e-6},  {"Q3", 160, 32, true, 1e-6},    {"Q4", 192, 32, true, 1e-6},
+    {"Q5", 224, 32, true, 1e-6},  {"Q6", 256, 32, true, 1e-6},    {"Qd0", 288, 32, true, 1e-6},
+    {"Qd1", 320, 32, true, 1e-6}, {"Qd2", 352, 32, true, 1e-6},   {"Qd3", 384, 32, true, 1e-6},
+    {"Qd4", 416, 32, true, 1e-6}, {"Qd5", 448, 32, true, 1e-6},   {"Qd6", 480, 32, true, 1e-6},
 };
 
 /// Decoded content, in SI units, plus the raw integers (pass-through forwards these).
@@ -68,11 +65,11 @@ struct JointSample {
 
 enum class CodecStatus : std::uint8_t {
   kOk,
-  kUnknownId,    ///< the frame's ID is not one this decoder handles
-  kBadLength,    ///< not a 64-byte FD frame
-  kBadCrc,       ///< CRC mismatch
-  kOutOfRange,   ///< a value outside the plausibility limits (or NaN on encode)
-  kReserved,     ///< reserved flag bits set
+  kUnknownId,   ///< the frame's ID is not one this decoder handles
+  kBadLength,   ///< not a 64-byte FD frame
+  kBadCrc,      ///< CRC mismatch
+  kOutOfRange,  ///< a value outside the plausibility limits (or NaN on encode)
+  kReserved,    ///< reserved flag bits set
 };
 
 /// @rt_safe Quantises SI values into a sample (round to nearest LSB). kOutOfRange for NaN,

@@ -14,12 +14,22 @@ CodecStatus JointStreamRx::on_frame(const hal::CanFrame& f) noexcept {
   JointSample s;
   const CodecStatus st = decode_joint_frame(f, data_ids_[arm], s);
   switch (st) {
-    case CodecStatus::kOk: break;
-    case CodecStatus::kBadCrc: ++counters_.crc_errors; return st;
-    case CodecStatus::kBadLength: ++counters_.bad_length; return st;
-    case CodecStatus::kOutOfRange: ++counters_.out_of_range; return st;
-    case CodecStatus::kReserved: ++counters_.reserved_bits; return st;
-    case CodecStatus::kUnknownId: return st;
+    case CodecStatus::kOk:
+      break;
+    case CodecStatus::kBadCrc:
+      ++counters_.crc_errors;
+      return st;
+    case CodecStatus::kBadLength:
+      ++counters_.bad_length;
+      return st;
+    case CodecStatus::kOutOfRange:
+      ++counters_.out_of_range;
+      return st;
+    case CodecStatus::kReserved:
+      ++counters_.reserved_bits;
+      return st;
+    case CodecStatus::kUnknownId:
+      return st;
   }
   std::uint32_t lost = 0;
   switch (counter_checks_[arm].check(s.counter, lost)) {
@@ -32,7 +42,8 @@ CodecStatus JointStreamRx::on_frame(const hal::CanFrame& f) noexcept {
       counters_.frames_lost += lost;
       break;
     case E2eStatus::kFirst:
-    case E2eStatus::kOk: break;
+    case E2eStatus::kOk:
+      break;
   }
   ++counters_.rx_valid;
   monitors_[arm].on_frame(f.t_rx_ns);
@@ -47,8 +58,10 @@ CodecStatus JointStreamRx::on_frame(const hal::CanFrame& f) noexcept {
 }
 
 void JointStreamRx::reset() noexcept {
-  for (auto& m : monitors_) m.reset();
-  for (auto& c : counter_checks_) c.reset();
+  for (auto& m : monitors_)
+    m.reset();
+  for (auto& c : counter_checks_)
+    c.reset();
   count_ = {0, 0};
   has_latest_ = {false, false};
 }

@@ -47,7 +47,8 @@ class JointStreamRx {
 
   /// @rt_safe Runs both monitors to tick time t_ns.
   void update(std::int64_t t_ns) noexcept {
-    for (auto& m : monitors_) m.update(t_ns);
+    for (auto& m : monitors_)
+      m.update(t_ns);
   }
 
   /// Samples queued for `arm` since the last clear_tick(), oldest first.

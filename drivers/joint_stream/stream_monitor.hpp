@@ -18,17 +18,21 @@ enum class LinkState : std::uint8_t { kWaitFirstFrame, kOperational, kStale, kLo
 
 [[nodiscard]] constexpr const char* to_string(LinkState s) noexcept {
   switch (s) {
-    case LinkState::kWaitFirstFrame: return "wait_first_frame";
-    case LinkState::kOperational: return "operational";
-    case LinkState::kStale: return "stale";
-    case LinkState::kLost: return "lost";
+    case LinkState::kWaitFirstFrame:
+      return "wait_first_frame";
+    case LinkState::kOperational:
+      return "operational";
+    case LinkState::kStale:
+      return "stale";
+    case LinkState::kLost:
+      return "lost";
   }
   return "?";
 }
 
 struct StreamTimeouts {
-  std::int64_t stale_after_ns = 6'000'000;   ///< 1 missing 4 ms cycle, 2 ms jitter allowance
-  std::int64_t lost_after_ns = 14'000'000;   ///< 3 missing cycles, 2 ms jitter allowance
+  std::int64_t stale_after_ns = 6'000'000;  ///< 1 missing 4 ms cycle, 2 ms jitter allowance
+  std::int64_t lost_after_ns = 14'000'000;  ///< 3 missing cycles, 2 ms jitter allowance
 };
 
 class StreamMonitor {

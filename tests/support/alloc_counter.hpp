@@ -30,9 +30,13 @@ inline std::atomic<std::size_t> g_allocs{0};
 inline std::atomic<std::size_t> g_frees{0};
 
 /// Allocations (new, new[], malloc, calloc, realloc) since the program started.
-inline std::size_t alloc_count() noexcept { return g_allocs.load(std::memory_order_relaxed); }
+inline std::size_t alloc_count() noexcept {
+  return g_allocs.load(std::memory_order_relaxed);
+}
 /// Frees (delete, delete[], free with a non-null pointer) since the program started.
-inline std::size_t free_count() noexcept { return g_frees.load(std::memory_order_relaxed); }
+inline std::size_t free_count() noexcept {
+  return g_frees.load(std::memory_order_relaxed);
+}
 
 }  // namespace tcss::test
 
@@ -67,7 +71,9 @@ void* operator new(std::size_t n) {
   if (p == nullptr) throw std::bad_alloc();
   return p;
 }
-void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new[](std::size_t n) {
+  return operator new(n);
+}
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
   return TCSS_COUNTED_MALLOC(n == 0 ? 1 : n);
 }
@@ -81,12 +87,30 @@ void* operator new(std::size_t n, std::align_val_t a) {
   if (p == nullptr) throw std::bad_alloc();
   return p;
 }
-void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void* operator new[](std::size_t n, std::align_val_t a) {
+  return operator new(n, a);
+}
+void operator delete(void* p, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}

@@ -31,11 +31,8 @@ struct LockstepRig {
   hal::MemoryCanBus* ax_bus = axes_hub.attach();
   std::array<firmware::RxRing, 3> rings{};
   firmware::TelemetryRing telemetry;
-  firmware::ControlCycle cycle{firmware::CycleConfig{},
-                               {&rings[0], &rings[1], &rings[2]},
-                               *fw_axes,
-                               telemetry,
-                               nullptr};
+  firmware::ControlCycle cycle{
+      firmware::CycleConfig{}, {&rings[0], &rings[1], &rings[2]}, *fw_axes, telemetry, nullptr};
   sim::EmulatedMainComputer main_computer{sim::default_trajectory()};
   sim::EmulatedAxesComputer axes_computer{sim::default_axes_limits()};
   hal::PeriodicTimer timer{clock, kPeriodNs, 500'000, 3};
@@ -66,7 +63,8 @@ struct LockstepRig {
     cycle.run_tick(tick, clock);
     clock.set_ns(tick.t_due_ns + 1'000'000);
     hal::CanFrame f;
-    while (ax_bus->try_receive(f) == hal::IoResult::kOk) axes_computer.on_frame(f);
+    while (ax_bus->try_receive(f) == hal::IoResult::kOk)
+      axes_computer.on_frame(f);
     if (!axes_silent) axes_computer.step(seq, clock.now_ns(), *ax_bus);
     ++seq;
     firmware::CycleRecord r;

@@ -9,11 +9,13 @@ namespace {
 
 TEST(NoHeap, TenThousandPassThroughCyclesAllocateNothing) {
   auto rig = std::make_unique<tcss::test::LockstepRig>();
-  for (int i = 0; i < 50; ++i) rig->step();  // warm-up: first frames, state machines settle
+  for (int i = 0; i < 50; ++i)
+    rig->step();  // warm-up: first frames, state machines settle
   const std::size_t allocs_before = tcss::test::alloc_count();
   const std::size_t frees_before = tcss::test::free_count();
   std::uint64_t forwarded = 0;
-  for (int i = 0; i < 10'000; ++i) forwarded += rig->step().setpoints_forwarded;
+  for (int i = 0; i < 10'000; ++i)
+    forwarded += rig->step().setpoints_forwarded;
   const std::size_t allocs = tcss::test::alloc_count() - allocs_before;
   const std::size_t frees = tcss::test::free_count() - frees_before;
   EXPECT_EQ(allocs, 0u);
@@ -24,12 +26,15 @@ TEST(NoHeap, TenThousandPassThroughCyclesAllocateNothing) {
 
 TEST(NoHeap, FaultPathsAllocateNothingEither) {
   auto rig = std::make_unique<tcss::test::LockstepRig>();
-  for (int i = 0; i < 50; ++i) rig->step();
+  for (int i = 0; i < 50; ++i)
+    rig->step();
   const std::size_t before = tcss::test::alloc_count();
   rig->controller_silent = true;  // stale → hold → controller_lost
-  for (int i = 0; i < 2'000; ++i) rig->step();
+  for (int i = 0; i < 2'000; ++i)
+    rig->step();
   rig->axes_silent = true;
-  for (int i = 0; i < 2'000; ++i) rig->step();
+  for (int i = 0; i < 2'000; ++i)
+    rig->step();
   EXPECT_EQ(tcss::test::alloc_count() - before, 0u);
   EXPECT_NE(rig->cycle.last_record().faults, 0u);
 }

@@ -1,0 +1,169 @@
+// tcss-firmware: the external computer. See `tcss-firmware --help` and docs/architecture.md.
+#include <sys/stat.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include "firmware/runtime.hpp"
+
+namespace {
+
+constexpr const char* kUsage = R"(usage: tcss-firmware [options]
+
+The tcss external computer: every 4 ms it takes the main computer's joint set points from
+the controller bus and sends set points to the axes computer on the axes bus, under the
+safety supervisor (docs/safety.md). Runs until --duration-s ends or SIGINT/SIGTERM.
+
+options:
+  --transport T         socketcan | sim | auto (default auto: socketcan when the
+                        controller interface exists, else sim)
+  --sensor-bus NAME     sensor bus (default vcan0)
+  --controller-bus NAME controller bus (default vcan1)
+  --axes-bus NAME       axes bus (default vcan2)
+  --duration-s S        run time in seconds (default 10; 0 = until a signal)
+  --out DIR             write DIR/frames.log (candump format) and DIR/summary.json
+  --run-name NAME       name recorded in summary.json (default: run)
+  --priority N          SCHED_FIFO priority of the control task (default 80; 0 = normal)
+  --cpu N               pin the control task to CPU N (default: not pinned)
+  --stale-after-ms MS   a stream is stale (hold) when its newest frame is older than
+                        this at a tick (default 6: one 4 ms cycle missing + 2 ms jitter)
+  --lost-after-ms MS    ... and lost (latched fault) past this (default 14: three cycles)
+  --no-mlock            do not lock memory
+  --quiet               no human summary on stdout
+  -h, --help            this text
+)";
+
+[[noreturn]] void usage_error(const std::string& msg) {
+  std::fprintf(stderr, "tcss-firmware: %s\n(see tcss-firmware --help)\n", msg.c_str());
+  std::exit(2);
+}
+
+double parse_number(const char* opt, const char* v) {
+  char* end = nullptr;
+  const double d = std::strtod(v, &end);
+  if (end == v || *end != '\0') usage_error(std::string(opt) + " needs a number, not '" + v + "'");
+  return d;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace tcss;
+  firmware::RuntimeConfig cfg;
+  std::string transport = "auto";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) usage_error(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else if (a == "--transport") {
+      transport = value();
+    } else if (a == "--sensor-bus") {
+      cfg.bus_names[0] = value();
+    } else if (a == "--controller-bus") {
+      cfg.bus_names[1] = value();
+    } else if (a == "--axes-bus") {
+      cfg.bus_names[2] = value();
+    } else if (a == "--duration-s") {
+      cfg.duration_s = parse_number("--duration-s", value());
+      if (cfg.duration_s < 0) usage_error("--duration-s must be 0 or positive");
+    } else if (a == "--out") {
+      cfg.out_dir = value();
+    } else if (a == "--run-name") {
+      cfg.run_name = value();
+    } else if (a == "--priority") {
+      cfg.rt.fifo_priority = static_cast<int>(parse_number("--priority", value()));
+      if (cfg.rt.fifo_priority < 0 || cfg.rt.fifo_priority > 99) {
+        usage_error("--priority must be 0..99");
+      }
+    } else if (a == "--cpu") {
+      cfg.control_cpu = static_cast<int>(parse_number("--cpu", value()));
+    } else if (a == "--stale-after-ms" || a == "--lost-after-ms") {
+      const double ms = parse_number(a.c_str(), value());
+      if (ms <= 0) usage_error(a + " must be positive");
+      const auto ns = static_cast<std::int64_t>(ms * 1e6);
+      auto& c = cfg.cycle.controller_timeouts;
+      auto& x = cfg.cycle.axes_timeouts;
+      if (a == "--stale-after-ms") {
+        c.stale_after_ns = x.stale_after_ns = ns;
+      } else {
+        c.lost_after_ns = x.lost_after_ns = ns;
+      }
+    } else if (a == "--no-mlock") {
+      cfg.rt.lock_memory = false;
+    } else if (a == "--quiet") {
+      cfg.quiet = true;
+    } else {
+      usage_error("unknown option '" + a + "'");
+    }
+  }
+  if (cfg.cycle.controller_timeouts.lost_after_ns < cfg.cycle.controller_timeouts.stale_after_ns) {
+    usage_error("--lost-after-ms must not be shorter than --stale-after-ms");
+  }
+  if (transport == "auto") {
+    cfg.transport =
+        hal::interface_exists(cfg.bus_names[1]) ? hal::Transport::kSocketCan : hal::Transport::kSim;
+  } else if (!hal::parse_transport(transport, cfg.transport)) {
+    usage_error("--transport must be socketcan, sim or auto, not '" + transport + "'");
+  }
+  if (!cfg.out_dir.empty()) {
+    ::mkdir(cfg.out_dir.c_str(), 0755);
+    struct stat st{};
+    if (::stat(cfg.out_dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+      usage_error("cannot create the output directory '" + cfg.out_dir + "'");
+    }
+  }
+
+  firmware::RuntimeResult result;
+  std::string error;
+  if (firmware::run_realtime(cfg, result, error) != 0) {
+    std::fprintf(stderr, "tcss-firmware: %s\n", error.c_str());
+    return 1;
+  }
+  const std::string summary = firmware::summary_json(cfg, result);
+  if (!cfg.out_dir.empty()) {
+    std::ofstream(cfg.out_dir + "/summary.json") << summary;
+  }
+  if (!cfg.quiet) {
+    const auto& s = result.stats;
+    std::printf(
+        "tcss-firmware: %s on %s, %.2f s, %llu cycles, %llu deadline misses, %llu late wake-ups\n"
+        "  wake-up latency p50 %.0f us, p99 %.0f us, max %.0f us; execution max %.0f us\n"
+        "  set points forwarded %llu, hold frames %llu; faults: ",
+        cfg.run_name.c_str(), hal::to_string(cfg.transport), result.duration_s,
+        static_cast<unsigned long long>(s.records),
+        static_cast<unsigned long long>(s.deadline_misses),
+        static_cast<unsigned long long>(result.timer.late_wakeups),
+        static_cast<double>(s.latency.quantile_ns(0.5)) / 1e3,
+        static_cast<double>(s.latency.quantile_ns(0.99)) / 1e3,
+        static_cast<double>(s.max_latency_ns) / 1e3, static_cast<double>(s.max_exec_ns) / 1e3,
+        static_cast<unsigned long long>(s.setpoints_forwarded),
+        static_cast<unsigned long long>(s.hold_frames));
+    bool any = false;
+    for (int b = 0; b < firmware::kFaultCount; ++b) {
+      if ((s.faults >> b) & 1u) {
+        std::printf("%s%s", any ? ", " : "", firmware::fault_name(b));
+        any = true;
+      }
+    }
+    std::printf("%s\n", any ? "" : "none");
+    constexpr const char* kNames[] = {"sensor", "controller", "axes"};
+    for (int b = 0; b < firmware::kBuses; ++b) {
+      const auto& c = result.bus[b];
+      std::printf("  %-10s %-6s rx %llu tx %llu dropped %llu crc %llu counter %llu unknown %llu\n",
+                  kNames[b], cfg.bus_names[b].c_str(), static_cast<unsigned long long>(c.rx),
+                  static_cast<unsigned long long>(c.tx), static_cast<unsigned long long>(c.dropped),
+                  static_cast<unsigned long long>(c.crc_errors),
+                  static_cast<unsigned long long>(c.counter_errors),
+                  static_cast<unsigned long long>(c.unknown_id));
+    }
+  }
+  return 0;
+}

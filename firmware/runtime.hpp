@@ -1,0 +1,64 @@
+// The real-time runner: opens the buses, starts the task table's threads (rx per bus,
+// control, telemetry), runs the 4 ms cycle until the duration ends or SIGINT/SIGTERM, then
+// writes summary.json and flushes the frame log. Init and exit code; the cycle itself is
+// ControlCycle.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "firmware/control_cycle.hpp"
+#include "firmware/telemetry_stats.hpp"
+#include "hal/bus_factory.hpp"
+#include "hal/rt_setup.hpp"
+
+namespace tcss::firmware {
+
+/// One row of the task table (docs/architecture.md): all threads the firmware creates.
+struct TaskSpec {
+  const char* name;
+  std::int64_t period_us;  ///< 0: event-driven
+  std::int64_t budget_us;  ///< execution budget per activation (0: none)
+  int priority;            ///< SCHED_FIFO priority (0: SCHED_OTHER)
+};
+
+inline constexpr TaskSpec kTaskTable[] = {
+    {"rx-sensor", 0, 0, 70},     {"rx-controller", 0, 0, 70}, {"rx-axes", 0, 0, 70},
+    {"control", 4'000, 1'000, 80}, {"telemetry", 20'000, 0, 0},
+};
+
+struct RuntimeConfig {
+  hal::Transport transport = hal::Transport::kSim;
+  std::array<std::string, kBuses> bus_names{"vcan0", "vcan1", "vcan2"};
+  double duration_s = 10.0;  ///< 0: until SIGINT/SIGTERM
+  std::string out_dir;       ///< frames.log and summary.json go here ("" = none)
+  std::string run_name = "run";
+  hal::RtOptions rt{};
+  int control_cpu = -1;
+  CycleConfig cycle{};
+  bool quiet = false;
+};
+
+struct RuntimeResult {
+  TelemetryStats stats;
+  std::array<hal::CanBusStats, kBuses> bus_stats{};
+  std::array<BusCounters, kBuses> bus{};
+  hal::TimerStats timer{};
+  hal::RtReport rt{};
+  std::uint64_t telemetry_drops = 0;
+  std::uint64_t log_frames_lost = 0;
+  std::uint64_t log_frames_written = 0;
+  double duration_s = 0.0;
+};
+
+/// Runs the firmware. Returns 0 on a clean run, 1 if the run could not start (error set).
+int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& error);
+
+/// Requests a clean stop (async-signal-safe).
+void request_stop() noexcept;
+
+/// summary.json (docs/logs.md) of a finished run.
+std::string summary_json(const RuntimeConfig& cfg, const RuntimeResult& r);
+
+}  // namespace tcss::firmware

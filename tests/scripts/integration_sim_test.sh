@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Integration: firmware + emulated main computer + emulated axes computer as three processes
+# on the sim transport. Every set point the controller sent must reach the axes computer
+# unmodified, in order, none lost (pass-through, eqs. 5.6-5.7).
+# Usage: integration_sim_test.sh SRC_DIR BUILD_DIR
+set -euo pipefail
+src=$1; build=$2; bin=$build/bin
+work=$(mktemp -d); trap 'rm -rf "$work"; for b in s c a; do rm -f /dev/shm/tcss-bus-it$$-$b; done' EXIT
+sensor=it$$-s controller=it$$-c axes=it$$-a
+# The property under test is the data path, so the stream timeouts are set wide: a stalled
+# shared machine must not turn this into a test of the safety reaction (tested on the fake
+# clock in supervisor_test).
+"$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 4.5 --record "$work/axes.csv" \
+  > "$work/axes.out" 2>&1 &
+axes_pid=$!
+"$bin/tcss-firmware" --transport sim --sensor-bus $sensor --controller-bus $controller \
+  --axes-bus $axes --duration-s 4 --stale-after-ms 500 --lost-after-ms 1000 --out "$work/fw" \
+  --quiet > "$work/fw.out" 2>&1 &
+fw_pid=$!
+sleep 0.5
+"$bin/tcss-sim-controller" --transport sim --iface $controller --duration-s 2.5 \
+  --record "$work/ctl.csv" > "$work/ctl.out" 2>&1
+wait $fw_pid || { echo "firmware failed"; cat "$work/fw.out"; exit 1; }
+wait $axes_pid || { echo "axes computer failed"; cat "$work/axes.out"; exit 1; }
+cat "$work/ctl.out" "$work/axes.out"
+/usr/bin/python3 - "$work" <<'PY'
+import csv, json, sys
+work = sys.argv[1]
+def rows(name):
+    with open(f"{work}/{name}") as f:
+        return [r for r in csv.reader(f)][1:]
+sent = rows("ctl.csv")
+recv = rows("axes.csv")
+key = lambda r: (r[0], r[1], tuple(r[3:]))
+forwarded = [r for r in recv if int(r[2]) & 1 == 0]   # flag bit 0 = hold
+held = len(recv) - len(forwarded)
+assert len(sent) >= 1200, f"controller sent only {len(sent)} set points"
+for arm in "01":
+    s = [key(r) for r in sent if r[1] == arm]
+    f = [key(r) for r in forwarded if r[1] == arm]
+    assert len(f) == len(s), f"arm {arm}: {len(s)} sent, {len(f)} forwarded"
+    for i, (a, b) in enumerate(zip(s, f)):
+        assert a == b, f"arm {arm}: set point {i} differs: sent {a[:2]} got {b[:2]}"
+summary = json.load(open(f"{work}/fw/summary.json"))
+assert summary["bus"] == "sim"
+assert summary["setpoints_forwarded"] == len(sent), summary["setpoints_forwarded"]
+ctl = summary["frames"]["controller"]
+assert ctl["crc_errors"] == 0 and ctl["counter_errors"] == 0 and ctl["dropped"] == 0, ctl
+print(f"integration: {len(sent)} set points sent, all forwarded unmodified and in order "
+      f"({held} hold frames after the controller stopped)")
+PY
