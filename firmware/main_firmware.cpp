@@ -115,7 +115,7 @@ int main(int argc, char** argv) {
   }
   if (!cfg.out_dir.empty()) {
     ::mkdir(cfg.out_dir.c_str(), 0755);
-    struct stat st{};
+    struct stat st {};
     if (::stat(cfg.out_dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
       usage_error("cannot create the output directory '" + cfg.out_dir + "'");
     }

@@ -23,17 +23,21 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 
-extern "C" void on_signal(int) { g_stop.store(true, std::memory_order_relaxed); }
+extern "C" void on_signal(int) {
+  g_stop.store(true, std::memory_order_relaxed);
+}
 
 void install_signal_handlers() {
-  struct sigaction sa{};
+  struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-void name_thread(const char* name) { pthread_setname_np(pthread_self(), name); }
+void name_thread(const char* name) {
+  pthread_setname_np(pthread_self(), name);
+}
 
 constexpr int kSensor = static_cast<int>(drivers::BusId::kSensor);
 constexpr int kController = static_cast<int>(drivers::BusId::kController);
@@ -78,7 +82,9 @@ void rx_loop(hal::CanBus& bus, int index, RxRing& ring, ControlCycle& cycle, Fra
 
 }  // namespace
 
-void request_stop() noexcept { g_stop.store(true, std::memory_order_relaxed); }
+void request_stop() noexcept {
+  g_stop.store(true, std::memory_order_relaxed);
+}
 
 int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& error) {
   g_stop.store(false);
@@ -90,8 +96,8 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
   for (int b = 0; b < kBuses; ++b) {
     rx_bus[b] = hal::open_can_bus(cfg.transport, cfg.bus_names[b], rx_options(b), error);
     if (!rx_bus[b]) {
-      error = "cannot open " + std::string(to_string(cfg.transport)) + " bus '" +
-              cfg.bus_names[b] + "': " + error;
+      error = "cannot open " + std::string(to_string(cfg.transport)) + " bus '" + cfg.bus_names[b] +
+              "': " + error;
       return 1;
     }
   }
@@ -141,7 +147,8 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
     std::int64_t next = clk.now_ns();
     while (true) {
       const bool stopping = telemetry_stop.load(std::memory_order_acquire);
-      while (telemetry->try_pop(r)) stats->add(r);
+      while (telemetry->try_pop(r))
+        stats->add(r);
       if (stopping) break;
       next += kTaskTable[4].period_us * hal::kNsPerUs;
       clk.sleep_until_ns(next);
@@ -178,7 +185,8 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
   const std::int64_t t_end = clock.now_ns();
 
   rx_stop.store(true);
-  for (auto& t : rx_threads) t.join();
+  for (auto& t : rx_threads)
+    t.join();
   telemetry_stop.store(true, std::memory_order_release);
   telemetry_thread.join();
   if (log) {

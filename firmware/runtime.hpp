@@ -24,7 +24,7 @@ struct TaskSpec {
 };
 
 inline constexpr TaskSpec kTaskTable[] = {
-    {"rx-sensor", 0, 0, 70},     {"rx-controller", 0, 0, 70}, {"rx-axes", 0, 0, 70},
+    {"rx-sensor", 0, 0, 70},       {"rx-controller", 0, 0, 70}, {"rx-axes", 0, 0, 70},
     {"control", 4'000, 1'000, 80}, {"telemetry", 20'000, 0, 0},
 };
 

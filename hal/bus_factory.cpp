@@ -10,7 +10,9 @@
 
 namespace tcss::hal {
 
-const char* to_string(Transport t) noexcept { return t == Transport::kSim ? "sim" : "socketcan"; }
+const char* to_string(Transport t) noexcept {
+  return t == Transport::kSim ? "sim" : "socketcan";
+}
 
 bool parse_transport(const std::string& s, Transport& out) noexcept {
   if (s == "sim") {
@@ -25,7 +27,7 @@ bool parse_transport(const std::string& s, Transport& out) noexcept {
 }
 
 bool interface_exists(const std::string& name) {
-  struct stat st{};
+  struct stat st {};
   return !name.empty() && name.find('/') == std::string::npos &&
          ::stat(("/sys/class/net/" + name).c_str(), &st) == 0;
 }

@@ -28,7 +28,8 @@ int main(int argc, char** argv) {
   sim::EmulatedAxesComputer ax(sim::default_axes_limits());
   sim::setup_peer_rt(o, "tcss-sim-axes");
   std::vector<sim::RecordedSetpoint> record;
-  if (!o.record_path.empty()) record.reserve(static_cast<std::size_t>(o.duration_s / 0.004 * 4) + 64);
+  if (!o.record_path.empty())
+    record.reserve(static_cast<std::size_t>(o.duration_s / 0.004 * 4) + 64);
   hal::MonotonicClock clock;
   hal::PeriodicTimer timer(clock, 4'000'000, 1'000'000, 3);
   timer.start(clock.now_ns() + static_cast<std::int64_t>(o.start_delay_s * 1e9));

@@ -49,9 +49,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "tcss-sim-controller: cannot write %s\n", o.record_path.c_str());
     return 1;
   }
-  std::printf("tcss-sim-controller: %llu set-point frames sent, %llu failures, %llu late wake-ups\n",
-              static_cast<unsigned long long>(mc.sent()),
-              static_cast<unsigned long long>(mc.send_failures()),
-              static_cast<unsigned long long>(timer.stats().late_wakeups));
+  std::printf(
+      "tcss-sim-controller: %llu set-point frames sent, %llu failures, %llu late wake-ups\n",
+      static_cast<unsigned long long>(mc.sent()),
+      static_cast<unsigned long long>(mc.send_failures()),
+      static_cast<unsigned long long>(timer.stats().late_wakeups));
   return mc.send_failures() == 0 ? 0 : 3;
 }

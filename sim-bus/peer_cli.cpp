@@ -12,11 +12,13 @@ namespace tcss::sim {
 std::atomic<bool> g_peer_stop{false};
 
 namespace {
-extern "C" void on_stop_signal(int) { g_peer_stop.store(true, std::memory_order_relaxed); }
+extern "C" void on_stop_signal(int) {
+  g_peer_stop.store(true, std::memory_order_relaxed);
+}
 }  // namespace
 
 void install_stop_handlers() {
-  struct sigaction sa{};
+  struct sigaction sa {};
   sa.sa_handler = on_stop_signal;
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
@@ -75,7 +77,8 @@ PeerOptions parse_peer_options(int argc, char** argv, const char* prog, const ch
     }
   }
   if (transport == "auto") {
-    o.transport = hal::interface_exists(o.iface) ? hal::Transport::kSocketCan : hal::Transport::kSim;
+    o.transport =
+        hal::interface_exists(o.iface) ? hal::Transport::kSocketCan : hal::Transport::kSim;
   } else if (!hal::parse_transport(transport, o.transport)) {
     fail("--transport must be socketcan, sim or auto");
   }
@@ -98,8 +101,10 @@ bool write_setpoint_csv(const std::string& path, const RecordedSetpoint* rows, s
   for (std::size_t i = 0; i < n; ++i) {
     const RecordedSetpoint& r = rows[i];
     std::fprintf(f, "%u,%d,%u", r.sample.seq, r.arm, r.sample.flags);
-    for (int j = 0; j < 7; ++j) std::fprintf(f, ",%d", r.sample.q_urad[j]);
-    for (int j = 0; j < 7; ++j) std::fprintf(f, ",%d", r.sample.qdot_urad_s[j]);
+    for (int j = 0; j < 7; ++j)
+      std::fprintf(f, ",%d", r.sample.q_urad[j]);
+    for (int j = 0; j < 7; ++j)
+      std::fprintf(f, ",%d", r.sample.qdot_urad_s[j]);
     std::fprintf(f, "\n");
   }
   return std::fclose(f) == 0;

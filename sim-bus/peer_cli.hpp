@@ -14,10 +14,10 @@ namespace tcss::sim {
 struct PeerOptions {
   hal::Transport transport = hal::Transport::kSim;
   std::string iface;
-  double duration_s = 10.0;   ///< 0: until SIGINT/SIGTERM
+  double duration_s = 10.0;  ///< 0: until SIGINT/SIGTERM
   double start_delay_s = 0.0;
-  std::string record_path;    ///< CSV of set points sent / received ("" = none)
-  int priority = 70;          ///< SCHED_FIFO priority when permitted (0 = normal)
+  std::string record_path;  ///< CSV of set points sent / received ("" = none)
+  int priority = 70;        ///< SCHED_FIFO priority when permitted (0 = normal)
 };
 
 /// mlockall + SCHED_FIFO for a peer's main thread; prints one warning if refused.

@@ -1,0 +1,120 @@
+// The safety supervisor's documented reactions (docs/safety.md), driven through the whole
+// cycle on the fake clock and in-memory buses.
+#include "firmware/supervisor.hpp"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "lockstep_rig.hpp"
+
+namespace {
+
+using tcss::drivers::LinkState;
+using tcss::firmware::kFaultAxesLost;
+using tcss::firmware::kFaultControllerLost;
+using tcss::firmware::Reaction;
+using tcss::test::LockstepRig;
+
+std::unique_ptr<LockstepRig> running_rig() {
+  auto rig = std::make_unique<LockstepRig>();
+  for (int i = 0; i < 20; ++i) rig->step();
+  EXPECT_EQ(rig->cycle.last_record().reaction[0], Reaction::kPassThrough);
+  EXPECT_EQ(rig->cycle.last_record().faults, 0u);
+  return rig;
+}
+
+TEST(Supervisor, GivenNoSetpointYetThenIdleAndNoFault) {
+  LockstepRig rig;
+  rig.controller_silent = true;
+  for (int i = 0; i < 100; ++i) {
+    const auto r = rig.step();
+    EXPECT_EQ(r.reaction[0], Reaction::kIdle);
+    EXPECT_EQ(r.faults, 0u);
+    EXPECT_EQ(r.bus[2].tx, 0u);
+  }
+}
+
+TEST(Supervisor, GivenOneMissingCycleThenHoldLastPositionWithZeroVelocity) {
+  auto rig = running_rig();
+  const auto last_fwd = rig->axes_computer.setpoints().latest(0);
+  rig->controller_silent = true;
+  // The tick right after the last frame still sees an age under one period.
+  auto r = rig->step();
+  EXPECT_EQ(r.reaction[0], Reaction::kPassThrough);
+  EXPECT_EQ(r.setpoints_forwarded, 0);
+  r = rig->step();  // one cycle missing → stale → hold
+  EXPECT_EQ(r.reaction[0], Reaction::kHold);
+  EXPECT_EQ(r.reaction[1], Reaction::kHold);
+  EXPECT_EQ(r.hold_frames, 2);
+  EXPECT_EQ(r.faults, 0u);
+  EXPECT_EQ(r.controller_state[0], static_cast<std::uint8_t>(LinkState::kStale));
+  const auto& held = rig->axes_computer.setpoints().latest(0);
+  EXPECT_EQ(held.q_urad, last_fwd.q_urad);
+  for (int j = 0; j < 7; ++j) EXPECT_EQ(held.qdot_urad_s[j], 0);
+  EXPECT_EQ(held.flags & tcss::drivers::kJointHold, tcss::drivers::kJointHold);
+}
+
+TEST(Supervisor, GivenFramesReturnWhileStaleThenPassThroughResumes) {
+  auto rig = running_rig();
+  rig->controller_silent = true;
+  rig->step();
+  rig->step();
+  EXPECT_EQ(rig->cycle.last_record().reaction[0], Reaction::kHold);
+  rig->controller_silent = false;
+  const auto r = rig->step();
+  EXPECT_EQ(r.reaction[0], Reaction::kPassThrough);
+  EXPECT_EQ(r.setpoints_forwarded, 2);
+  EXPECT_EQ(r.faults, 0u);
+}
+
+TEST(Supervisor, GivenThreeMissingCyclesThenControllerLostLatched) {
+  auto rig = running_rig();
+  rig->controller_silent = true;
+  int ticks_to_fault = 0;
+  while ((rig->step().faults & kFaultControllerLost) == 0) {
+    ++ticks_to_fault;
+    ASSERT_LT(ticks_to_fault, 10);
+  }
+  // Frames last arrived 1 ms before a tick; after three missing 4 ms cycles the age passes
+  // 14 ms on the fourth tick after silence began.
+  EXPECT_EQ(ticks_to_fault, 3);
+  rig->controller_silent = false;
+  for (int i = 0; i < 10; ++i) {
+    const auto r = rig->step();
+    EXPECT_EQ(r.reaction[0], Reaction::kHold) << "a lost controller keeps the hold latched";
+    EXPECT_NE(r.faults & kFaultControllerLost, 0u);
+    EXPECT_EQ(r.setpoints_forwarded, 0);
+  }
+}
+
+TEST(Supervisor, GivenAxesFeedbackStopsThenAxesLostAndHold) {
+  auto rig = running_rig();
+  rig->axes_silent = true;
+  int n = 0;
+  while ((rig->step().faults & kFaultAxesLost) == 0) ASSERT_LT(++n, 10);
+  const auto r = rig->step();
+  EXPECT_EQ(r.reaction[0], Reaction::kHold);
+  EXPECT_EQ(r.reaction[1], Reaction::kHold);
+  EXPECT_EQ(r.axes_state[0], static_cast<std::uint8_t>(LinkState::kLost));
+}
+
+TEST(Supervisor, GivenTxQueueFullThenFrameCountedAsDroppedAndFaultReported) {
+  auto rig = running_rig();
+  rig->fw_axes->inject_tx_full(4);  // both tries for both arms fail in this tick
+  const auto r = rig->step();
+  EXPECT_EQ(r.bus[2].dropped, 2u);
+  EXPECT_NE(r.faults & tcss::firmware::kFaultTxFailed, 0u);
+  const auto r2 = rig->step();
+  EXPECT_EQ(r2.setpoints_forwarded, 2);  // the next tick sends again
+}
+
+TEST(Supervisor, LateWakeupsKeepLogicalTimeAndForwardEverySetpoint) {
+  auto rig = running_rig();
+  const auto before = rig->axes_computer.setpoints().counters().rx_valid;
+  rig->clock.inject_lateness_ns(0);
+  for (int i = 0; i < 200; ++i) rig->step();
+  EXPECT_EQ(rig->axes_computer.setpoints().counters().rx_valid - before, 400u);
+}
+
+}  // namespace
