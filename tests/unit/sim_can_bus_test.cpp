@@ -26,7 +26,8 @@ CanFrame make(std::uint32_t id, std::uint8_t len, bool fd, std::uint8_t fill) {
   f.id = id;
   f.len = len;
   f.flags = fd ? kFlagFd : 0;
-  for (int i = 0; i < len; ++i) f.data[i] = static_cast<std::uint8_t>(fill + i);
+  for (int i = 0; i < len; ++i)
+    f.data[i] = static_cast<std::uint8_t>(fill + i);
   return f;
 }
 
@@ -94,14 +95,16 @@ TEST_F(SimBus, FiltersPassOnlyMatchingIdsAndClassicNodesSkipFdFrames) {
   CanFrame f;
   std::uint32_t got[8];
   int n = 0;
-  while (rx.try_receive(f) == IoResult::kOk) got[n++] = f.id;
+  while (rx.try_receive(f) == IoResult::kOk)
+    got[n++] = f.id;
   ASSERT_EQ(n, 3);
   EXPECT_EQ(got[0], 0x100u);
   EXPECT_EQ(got[1], 0x10Fu);
   EXPECT_EQ(got[2], 0x101u);
   EXPECT_EQ(rx.stats().filtered_out, 2u);
   n = 0;
-  while (cl.try_receive(f) == IoResult::kOk) ++n;
+  while (cl.try_receive(f) == IoResult::kOk)
+    ++n;
   EXPECT_EQ(n, 4);  // the FD frame is not delivered to a classical node
 }
 
@@ -121,12 +124,12 @@ TEST_F(SimBus, GivenASlowReaderWhenLappedThenLossIsCountedNotSilent) {
   ASSERT_TRUE(rx.open(name, {}));
   const std::size_t n = SimCanBus::kSlots + 100;
   for (std::size_t i = 0; i < n; ++i) {
-    ASSERT_EQ(tx.try_send(make(static_cast<std::uint32_t>(i & 0x7FF), 1, false, 0)),
-              IoResult::kOk);
+    ASSERT_EQ(tx.try_send(make(static_cast<std::uint32_t>(i & 0x7FF), 1, false, 0)), IoResult::kOk);
   }
   std::uint64_t got = 0;
   CanFrame f;
-  while (rx.try_receive(f) == IoResult::kOk) ++got;
+  while (rx.try_receive(f) == IoResult::kOk)
+    ++got;
   EXPECT_GT(rx.stats().rx_overflows, 0u);
   EXPECT_EQ(got + rx.stats().rx_overflows, n);
 }
@@ -141,7 +144,8 @@ TEST_F(SimBus, WaitForFrameWakesOnSendAndTimesOut) {
     (void)tx.try_send(make(0x42, 1, false, 0));
   });
   bool woke = false;
-  for (int i = 0; i < 100 && !woke; ++i) woke = rx.wait_for_frame(100'000'000);
+  for (int i = 0; i < 100 && !woke; ++i)
+    woke = rx.wait_for_frame(100'000'000);
   sender.join();
   EXPECT_TRUE(woke);
   CanFrame f;

@@ -19,7 +19,8 @@ TEST(SpscRing, GivenEmptyRingWhenPoppedThenNothing) {
 
 TEST(SpscRing, GivenPushesWhenPoppedThenFifoOrder) {
   SpscRing<int, 8> r;
-  for (int i = 0; i < 5; ++i) ASSERT_TRUE(r.try_push(i));
+  for (int i = 0; i < 5; ++i)
+    ASSERT_TRUE(r.try_push(i));
   EXPECT_EQ(r.size(), 5u);
   for (int i = 0; i < 5; ++i) {
     int v = -1;
@@ -31,7 +32,8 @@ TEST(SpscRing, GivenPushesWhenPoppedThenFifoOrder) {
 
 TEST(SpscRing, GivenFullRingWhenPushedThenRefusedAndCountedNeverOverwritten) {
   SpscRing<int, 4> r;
-  for (int i = 0; i < 4; ++i) ASSERT_TRUE(r.try_push(i));
+  for (int i = 0; i < 4; ++i)
+    ASSERT_TRUE(r.try_push(i));
   EXPECT_FALSE(r.try_push(99));
   EXPECT_FALSE(r.try_push(100));
   EXPECT_EQ(r.drops(), 2u);
@@ -98,7 +100,8 @@ TEST(SpscRing, ConcurrentProducerConsumerLosesNothingUncounted) {
   }
   producer.join();
   Msg m{};
-  while (ring.try_pop(m)) ++received;
+  while (ring.try_pop(m))
+    ++received;
   EXPECT_TRUE(ordered);
   EXPECT_TRUE(intact);
   EXPECT_EQ(received, accepted);

@@ -18,7 +18,8 @@ using tcss::test::LockstepRig;
 
 std::unique_ptr<LockstepRig> running_rig() {
   auto rig = std::make_unique<LockstepRig>();
-  for (int i = 0; i < 20; ++i) rig->step();
+  for (int i = 0; i < 20; ++i)
+    rig->step();
   EXPECT_EQ(rig->cycle.last_record().reaction[0], Reaction::kPassThrough);
   EXPECT_EQ(rig->cycle.last_record().faults, 0u);
   return rig;
@@ -51,7 +52,8 @@ TEST(Supervisor, GivenOneMissingCycleThenHoldLastPositionWithZeroVelocity) {
   EXPECT_EQ(r.controller_state[0], static_cast<std::uint8_t>(LinkState::kStale));
   const auto& held = rig->axes_computer.setpoints().latest(0);
   EXPECT_EQ(held.q_urad, last_fwd.q_urad);
-  for (int j = 0; j < 7; ++j) EXPECT_EQ(held.qdot_urad_s[j], 0);
+  for (int j = 0; j < 7; ++j)
+    EXPECT_EQ(held.qdot_urad_s[j], 0);
   EXPECT_EQ(held.flags & tcss::drivers::kJointHold, tcss::drivers::kJointHold);
 }
 
@@ -92,7 +94,8 @@ TEST(Supervisor, GivenAxesFeedbackStopsThenAxesLostAndHold) {
   auto rig = running_rig();
   rig->axes_silent = true;
   int n = 0;
-  while ((rig->step().faults & kFaultAxesLost) == 0) ASSERT_LT(++n, 10);
+  while ((rig->step().faults & kFaultAxesLost) == 0)
+    ASSERT_LT(++n, 10);
   const auto r = rig->step();
   EXPECT_EQ(r.reaction[0], Reaction::kHold);
   EXPECT_EQ(r.reaction[1], Reaction::kHold);
@@ -113,7 +116,8 @@ TEST(Supervisor, LateWakeupsKeepLogicalTimeAndForwardEverySetpoint) {
   auto rig = running_rig();
   const auto before = rig->axes_computer.setpoints().counters().rx_valid;
   rig->clock.inject_lateness_ns(0);
-  for (int i = 0; i < 200; ++i) rig->step();
+  for (int i = 0; i < 200; ++i)
+    rig->step();
   EXPECT_EQ(rig->axes_computer.setpoints().counters().rx_valid - before, 400u);
 }
 
