@@ -22,6 +22,14 @@ static_assert(sizeof(can_frame) == CAN_MTU && sizeof(canfd_frame) == CANFD_MTU);
 
 constexpr std::int64_t kNsPerS = 1'000'000'000;
 
+// Marks a canfd_frame as FD in its flags (Linux 6.x sets it on every FD frame; older kernels
+// ignore it). Older headers lack the name.
+#ifdef CANFD_FDF
+constexpr std::uint8_t kCanFdFdf = CANFD_FDF;
+#else
+constexpr std::uint8_t kCanFdFdf = 0x04;
+#endif
+
 std::int64_t to_ns(const timespec& ts) noexcept {
   return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
 }
@@ -404,6 +412,7 @@ std::size_t SocketCanBus::encode_tx(std::size_t i, const CanFrame& in) noexcept 
   if (!fd && (in.flags & kFlagRtr) != 0) raw.can_id |= CAN_RTR_FLAG;
   raw.len = in.len;
   if (fd) {
+    raw.flags |= kCanFdFdf;
     if ((in.flags & kFlagBrs) != 0) raw.flags |= CANFD_BRS;
     if ((in.flags & kFlagEsi) != 0) raw.flags |= CANFD_ESI;
   }

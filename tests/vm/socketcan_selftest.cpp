@@ -3,7 +3,9 @@
 // "TCSS-RESULT socketcan.<name> PASS|FAIL|SKIP <detail>" line per check and exits non-zero when
 // any check failed.
 //
-//   socketcan_selftest [IF_A] [IF_B]     (defaults vcan0 vcan1; IF_B takes the burst tests)
+//   socketcan_selftest [IF_A] [IF_B] [IF_C]
+// IF_A (vcan0) carries the functional checks, IF_B (vcan1) the burst into a slow reader, and
+// IF_C, when given, must be throttled by a small qdisc (the VM uses tbf) so sends meet ENOBUFS.
 #include <errno.h>
 #include <linux/can/error.h>
 #include <poll.h>
@@ -375,8 +377,9 @@ void test_overflow_and_full(const char* if_b) {
     c.report();
     return;
   }
-  // A burst into a receiver that does not read: its queue overflows (SO_RXQ_OVFL), and the
-  // sender may meet a full queue (ENOBUFS/EAGAIN -> kEmpty, counted in tx_full).
+  // A burst into a receiver that does not read: its queue overflows (SO_RXQ_OVFL). The sender
+  // may meet a full queue (ENOBUFS/EAGAIN -> kEmpty, counted in tx_full); on vcan it rarely
+  // does, test_tx_queue_full provokes it.
   constexpr int kBurst = 20000;
   std::uint64_t empties = 0;
   std::uint64_t oks = 0;
@@ -409,12 +412,42 @@ void test_overflow_and_full(const char* if_b) {
                 static_cast<unsigned long long>(oks), static_cast<unsigned long long>(empties),
                 read, static_cast<unsigned long long>(ovfl));
   c.report(d);
-  if (empties > 0) {
-    result("tx_queue_full", "PASS", "ENOBUFS/EAGAIN seen %llu times, all returned kEmpty",
-           static_cast<unsigned long long>(empties));
-  } else {
-    result("tx_queue_full", "SKIP", "the kernel never refused a frame in a %d-frame burst", kBurst);
+}
+
+void test_tx_queue_full(const char* if_c) {
+  if (if_c == nullptr) {
+    result("tx_queue_full", "SKIP", "no throttled interface given (third argument)");
+    return;
   }
+  Check c("tx_queue_full");
+  SocketCanBus tx;
+  if (!open_ok(c, tx, if_c, CanBusOptions{})) {
+    c.report();
+    return;
+  }
+  // The guest throttles if_c with a token-bucket qdisc holding about a dozen frames: once it
+  // is full the kernel answers ENOBUFS, which must come back as kEmpty, counted in tx_full.
+  std::uint64_t oks = 0, empties = 0;
+  for (int i = 0; i < 2000 && empties < 100; ++i) {
+    const IoResult r = tx.try_send(make_frame(0x400, 64, tcss::hal::kFlagFd, 0));
+    if (r == IoResult::kOk) ++oks;
+    if (r == IoResult::kEmpty) ++empties;
+    if (!c.expect(r != IoResult::kError, "try_send error instead of kEmpty")) break;
+  }
+  c.expect(empties > 0, "the throttled queue never reported full");
+  c.expect(tx.stats().tx_full == empties, "tx_full differs from kEmpty count");
+  c.expect(tx.stats().tx_errors == 0, "queue full counted as tx_errors");
+  // send_batch on a full queue: kEmpty, a partial count, the refusal counted.
+  CanFrame batch[8];
+  for (auto& f : batch) f = make_frame(0x401, 8, 0, 1);
+  std::size_t sent = 99;
+  const IoResult br = tx.send_batch(batch, 8, sent);
+  c.expect(br == IoResult::kEmpty && sent < 8, "send_batch on a full queue not kEmpty");
+  c.expect(tx.stats().tx_full > empties, "send_batch refusal not counted");
+  char d[160];
+  std::snprintf(d, sizeof(d), "%s: %llu frames queued, then ENOBUFS -> kEmpty %llu times", if_c,
+                static_cast<unsigned long long>(oks), static_cast<unsigned long long>(empties));
+  c.report(d);
 }
 
 }  // namespace
@@ -422,6 +455,7 @@ void test_overflow_and_full(const char* if_b) {
 int main(int argc, char** argv) {
   const char* if_a = argc > 1 ? argv[1] : "vcan0";
   const char* if_b = argc > 2 ? argv[2] : "vcan1";
+  const char* if_c = argc > 3 ? argv[3] : nullptr;
   {
     SocketCanBus probe;
     if (probe.open(if_a, CanBusOptions{}) != SocketCanError::kOk) {
@@ -439,6 +473,7 @@ int main(int argc, char** argv) {
   test_classical_only_socket(if_a);
   test_batch(if_a);
   test_overflow_and_full(if_b);
+  test_tx_queue_full(if_c);
   std::printf("TCSS-INFO socketcan_selftest finished with %d failure(s)\n", g_failures);
   return g_failures == 0 ? 0 : 1;
 }
