@@ -439,7 +439,8 @@ void test_tx_queue_full(const char* if_c) {
   c.expect(tx.stats().tx_errors == 0, "queue full counted as tx_errors");
   // send_batch on a full queue: kEmpty, a partial count, the refusal counted.
   CanFrame batch[8];
-  for (auto& f : batch) f = make_frame(0x401, 8, 0, 1);
+  for (auto& f : batch)
+    f = make_frame(0x401, 8, 0, 1);
   std::size_t sent = 99;
   const IoResult br = tx.send_batch(batch, 8, sent);
   c.expect(br == IoResult::kEmpty && sent < 8, "send_batch on a full queue not kEmpty");
