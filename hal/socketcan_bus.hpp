@@ -11,6 +11,9 @@
 // wrong only by a step or slew of the realtime clock between the stamp and the read; it is
 // clamped to the read time so a frame never appears to come from the future. When a frame
 // carries no kernel stamp, the monotonic time of the read is used. docs/vcan-vm.md explains.
+//
+// Threads: one thread sends and receives on one SocketCanBus (the batch buffers are shared by
+// both directions). Open two buses on the same interface for a separate rx thread.
 #pragma once
 
 #include <sys/socket.h>

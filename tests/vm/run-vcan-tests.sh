@@ -165,6 +165,7 @@ for p in "${problems[@]}"; do echo "  !!   $p"; done
 if [ $fail -ne 0 ]; then
   echo "  last lines of the serial log ($serial):"
   sed 's/\r$//' "$serial" | grep -v '^TCSS-' | tail -n 25 | sed 's/^/    | /'
+  [ -s "$serial" ] || echo "    (empty: the kernel printed nothing; see $work/qemu.log)"
 fi
 say "took $(elapsed) s"
 echo "test-vcan: $npass passed, $nfail failed, $nskip skipped"
