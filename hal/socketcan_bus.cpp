@@ -107,12 +107,6 @@ const char* to_string(SocketCanError e) noexcept {
   return "unknown";
 }
 
-SocketCanBus::SocketCanBus() noexcept {
-  std::memset(slots_, 0, sizeof(slots_));
-  std::memset(iov_, 0, sizeof(iov_));
-  std::memset(msgs_, 0, sizeof(msgs_));
-}
-
 SocketCanBus::~SocketCanBus() {
   close();
 }

@@ -53,7 +53,7 @@ class SocketCanBus final : public CanBus {
   /// Frames one receive_batch/send_batch call moves at most (buffers are members: no heap).
   static constexpr std::size_t kMaxBatch = 32;
 
-  SocketCanBus() noexcept;
+  SocketCanBus() noexcept = default;
   ~SocketCanBus() override;
   SocketCanBus(const SocketCanBus&) = delete;
   SocketCanBus& operator=(const SocketCanBus&) = delete;
@@ -120,9 +120,9 @@ class SocketCanBus final : public CanBus {
   char name_[16] = {};
   char message_[256] = {};
 
-  Slot slots_[kMaxBatch];
-  iovec iov_[kMaxBatch];
-  mmsghdr msgs_[kMaxBatch];
+  Slot slots_[kMaxBatch]{};
+  iovec iov_[kMaxBatch]{};
+  mmsghdr msgs_[kMaxBatch]{};
 };
 
 }  // namespace tcss::hal

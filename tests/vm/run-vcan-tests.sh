@@ -161,6 +161,7 @@ while read -r name; do
     fail=1
   fi
 done < <(sed 's/#.*//; s/[[:space:]]//g; /^$/d' "$here/expected-results.txt")
+sed -n 's/\r$//; s/^TCSS-INFO /  info /p' "$serial"
 for p in "${problems[@]}"; do echo "  !!   $p"; done
 if [ $fail -ne 0 ]; then
   echo "  last lines of the serial log ($serial):"

@@ -365,6 +365,52 @@ void test_batch(const char* if_a) {
   c.report(d);
 }
 
+/// Informational: per-frame cost of single calls versus batches (32 frames per syscall). In
+/// the VM these are emulated-CPU figures; the ratio is what shows whether batching pays.
+void measure_batch_cost(const char* if_a) {
+  SocketCanBus a, b;
+  SocketCanConfig big{};
+  big.rcvbuf_bytes = 1 << 20;
+  if (a.open(if_a, CanBusOptions{}) != SocketCanError::kOk ||
+      b.open(if_a, CanBusOptions{}, big) != SocketCanError::kOk) {
+    return;
+  }
+  constexpr std::size_t kRounds = 20;
+  constexpr std::size_t kN = SocketCanBus::kMaxBatch;
+  CanFrame out[kN];
+  CanFrame in[kN];
+  for (std::size_t i = 0; i < kN; ++i)
+    out[i] = make_frame(0x500, 64, tcss::hal::kFlagFd, 0);
+  std::int64_t single_tx = 0, single_rx = 0, batch_tx = 0, batch_rx = 0;
+  std::size_t n_single = 0, n_batch = 0;
+  for (std::size_t round = 0; round < kRounds; ++round) {
+    std::int64_t t = now_ns();
+    for (std::size_t i = 0; i < kN; ++i)
+      (void)a.try_send(out[i]);
+    single_tx += now_ns() - t;
+    t = now_ns();
+    for (std::size_t i = 0; i < kN; ++i)
+      n_single += b.try_receive(in[i]) == IoResult::kOk;
+    single_rx += now_ns() - t;
+    std::size_t sent = 0, got = 0;
+    t = now_ns();
+    (void)a.send_batch(out, kN, sent);
+    batch_tx += now_ns() - t;
+    t = now_ns();
+    (void)b.receive_batch(in, kN, got);
+    batch_rx += now_ns() - t;
+    n_batch += got;
+  }
+  const double frames = static_cast<double>(kRounds * kN);
+  std::printf(
+      "TCSS-INFO socketcan cost per frame (ns): try_send %.0f, send_batch %.0f, try_receive %.0f, "
+      "receive_batch %.0f (%zu+%zu of %.0f frames received)\n",
+      static_cast<double>(single_tx) / frames, static_cast<double>(batch_tx) / frames,
+      static_cast<double>(single_rx) / frames, static_cast<double>(batch_rx) / frames, n_single,
+      n_batch, 2 * frames);
+  std::fflush(stdout);
+}
+
 void test_overflow_and_full(const char* if_b) {
   Check c("overflow_enobufs");
   SocketCanBus tx, slow;
@@ -473,6 +519,7 @@ int main(int argc, char** argv) {
   test_error_frames(if_a);
   test_classical_only_socket(if_a);
   test_batch(if_a);
+  measure_batch_cost(if_a);
   test_overflow_and_full(if_b);
   test_tx_queue_full(if_c);
   std::printf("TCSS-INFO socketcan_selftest finished with %d failure(s)\n", g_failures);
