@@ -56,13 +56,20 @@ trap 'rm -rf "$tmp"' EXIT
 download() { (cd "$tmp" && apt-get download -qq -o APT::Sandbox::User=root "$pkg" >&2); }
 if ! download; then
   log "apt-get download failed; running apt-get update and retrying"
-  apt-get update -qq >&2
-  pkg2=$(resolve)
+  apt-get update -qq >&2 || true
+  pkg2=$(resolve || true)
   if [ -n "$pkg2" ] && [ "$pkg2" != "$pkg" ]; then
     pkg=$pkg2; dest="$cache/$pkg"
     if complete "$dest"; then echo "$dest"; exit 0; fi
   fi
-  download
+  if ! download; then
+    # Offline, or the mirror dropped the version: an older cached kernel serves as well.
+    if cached=$(newest_cached) && [ -n "$cached" ]; then
+      log "cannot download $pkg; using cached $(basename "$cached")"
+      echo "$cached"; exit 0
+    fi
+    log "cannot download $pkg and nothing is cached in $cache"; exit 1
+  fi
 fi
 deb=$(ls "$tmp"/*.deb)
 
@@ -90,5 +97,9 @@ ls "$tmp"/x/lib/modules >"$dest.part/kernel-release"
 touch "$dest.part/ready"
 rm -rf "$dest"
 mv "$dest.part" "$dest"
+# Older kernels in the cache are superseded.
+for old in "$cache"/linux-image-*; do
+  [ "$old" = "$dest" ] || rm -rf "$old"
+done
 log "kernel $(cat "$dest/kernel-release") ready in $dest"
 echo "$dest"
