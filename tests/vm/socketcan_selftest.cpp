@@ -8,6 +8,7 @@
 // IF_C, when given, must be throttled by a small qdisc (the VM uses tbf) so sends meet ENOBUFS.
 #include <errno.h>
 #include <linux/can/error.h>
+#include <net/if.h>
 #include <poll.h>
 #include <time.h>
 
@@ -134,6 +135,25 @@ void test_open_errors(const char* if_a) {
   c.expect(bus.open(if_a, CanBusOptions{}) == SocketCanError::kAlreadyOpen,
            "second open not refused");
   c.report();
+}
+
+void test_not_fd_capable() {
+  // The guest creates vcan16 with MTU 16 (classical only).
+  constexpr const char* kIf = "vcan16";
+  if (if_nametoindex(kIf) == 0) {
+    result("not_fd_capable", "SKIP", "no %s interface (MTU 16) to try", kIf);
+    return;
+  }
+  Check c("not_fd_capable");
+  SocketCanBus bus;
+  c.expect(bus.open(kIf, CanBusOptions{}) == SocketCanError::kNotFdCapable,
+           "FD open on an MTU-16 interface not refused");
+  c.expect(std::strstr(bus.error_message(), "mtu 72") != nullptr, "message lacks the fix");
+  c.expect(!bus.is_open(), "bus left open");
+  CanBusOptions classic{};
+  classic.fd = false;
+  c.expect(bus.open(kIf, classic) == SocketCanError::kOk, "classical open refused");
+  c.report("FD open refused with a hint, classical open accepted");
 }
 
 void test_classical_and_fd(const char* if_a) {
@@ -381,33 +401,38 @@ void measure_batch_cost(const char* if_a) {
   CanFrame in[kN];
   for (std::size_t i = 0; i < kN; ++i)
     out[i] = make_frame(0x500, 64, tcss::hal::kFlagFd, 0);
-  std::int64_t single_tx = 0, single_rx = 0, batch_tx = 0, batch_rx = 0;
+  // The fastest of kRounds rounds of 32 frames each: the least disturbed by other load.
+  constexpr std::int64_t kBig = INT64_MAX;
+  std::int64_t single_tx = kBig, single_rx = kBig, batch_tx = kBig, batch_rx = kBig;
   std::size_t n_single = 0, n_batch = 0;
+  auto keep_min = [](std::int64_t& best, std::int64_t t0) {
+    const std::int64_t dt = now_ns() - t0;
+    if (dt < best) best = dt;
+  };
   for (std::size_t round = 0; round < kRounds; ++round) {
     std::int64_t t = now_ns();
     for (std::size_t i = 0; i < kN; ++i)
       (void)a.try_send(out[i]);
-    single_tx += now_ns() - t;
+    keep_min(single_tx, t);
     t = now_ns();
     for (std::size_t i = 0; i < kN; ++i)
       n_single += b.try_receive(in[i]) == IoResult::kOk;
-    single_rx += now_ns() - t;
+    keep_min(single_rx, t);
     std::size_t sent = 0, got = 0;
     t = now_ns();
     (void)a.send_batch(out, kN, sent);
-    batch_tx += now_ns() - t;
+    keep_min(batch_tx, t);
     t = now_ns();
     (void)b.receive_batch(in, kN, got);
-    batch_rx += now_ns() - t;
+    keep_min(batch_rx, t);
     n_batch += got;
   }
-  const double frames = static_cast<double>(kRounds * kN);
+  const double n = static_cast<double>(kN);
   std::printf(
-      "TCSS-INFO socketcan cost per frame (ns): try_send %.0f, send_batch %.0f, try_receive %.0f, "
-      "receive_batch %.0f (%zu+%zu of %.0f frames received)\n",
-      static_cast<double>(single_tx) / frames, static_cast<double>(batch_tx) / frames,
-      static_cast<double>(single_rx) / frames, static_cast<double>(batch_rx) / frames, n_single,
-      n_batch, 2 * frames);
+      "TCSS-INFO socketcan cost per frame (ns, best of %zu rounds of %zu): try_send %.0f, "
+      "send_batch %.0f, try_receive %.0f, receive_batch %.0f (%zu+%zu frames received)\n",
+      kRounds, kN, static_cast<double>(single_tx) / n, static_cast<double>(batch_tx) / n,
+      static_cast<double>(single_rx) / n, static_cast<double>(batch_rx) / n, n_single, n_batch);
   std::fflush(stdout);
 }
 
@@ -512,6 +537,7 @@ int main(int argc, char** argv) {
     result("open", "PASS", "%s opened with CAN FD, non-blocking, fd %d", if_a, probe.poll_fd());
   }
   test_open_errors(if_a);
+  test_not_fd_capable();
   test_classical_and_fd(if_a);
   test_own_echo(if_a);
   test_filters(if_a);
