@@ -13,7 +13,6 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 option(TCSS_SANITIZE "address, undefined or thread" "")
-option(TCSS_STATIC "link executables statically (for the vcan VM)" OFF)
 
 add_compile_options(-Wall -Wextra -Werror -Wshadow -Wnon-virtual-dtor
                     -Wcast-align -Woverloaded-virtual)
@@ -27,9 +26,6 @@ if(TCSS_SANITIZE STREQUAL "address")
 elseif(TCSS_SANITIZE STREQUAL "thread")
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
-endif()
-if(TCSS_STATIC)
-  add_link_options(-static)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

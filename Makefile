@@ -78,4 +78,4 @@ tsan:
 	cd build-tsan && ctest --output-on-failure -j $(JOBS) -L 'tsan' $(CTEST_ARGS)
 
 clean:
-	rm -rf $(BUILD) build-asan build-tsan build-static out
+	rm -rf $(BUILD) build-asan build-tsan out

@@ -3,10 +3,7 @@
 #include <sys/stat.h>
 
 #include "hal/sim_can_bus.hpp"
-#if __has_include("hal/socketcan_bus.hpp")
 #include "hal/socketcan_bus.hpp"
-#define TCSS_HAVE_SOCKETCAN 1
-#endif
 
 namespace tcss::hal {
 
@@ -42,17 +39,12 @@ std::unique_ptr<CanBus> open_can_bus(Transport t, const std::string& name, const
     }
     return bus;
   }
-#ifdef TCSS_HAVE_SOCKETCAN
   auto bus = std::make_unique<SocketCanBus>();
-  if (!bus->open(name, opt)) {
-    error = bus->error();
+  if (bus->open(name.c_str(), opt) != SocketCanError::kOk) {
+    error = bus->error_message();
     return nullptr;
   }
   return bus;
-#else
-  error = "this build has no SocketCAN transport";
-  return nullptr;
-#endif
 }
 
 }  // namespace tcss::hal

@@ -190,7 +190,13 @@ SocketCanError SocketCanBus::open(const char* ifname, const CanBusOptions& optio
     return fail(SocketCanError::kSetOption, errno, "setsockopt(CAN_RAW_ERR_FILTER)",
                 "open with options.error_frames = false");
   }
-  if (options.filter_count > 0) {
+  if (!options.rx_enabled) {
+    // A send-only handle: an empty filter list makes the kernel deliver nothing to it.
+    if (!set(SOL_CAN_RAW, CAN_RAW_FILTER, nullptr, 0)) {
+      return fail(SocketCanError::kSetOption, errno, "setsockopt(CAN_RAW_FILTER, none)",
+                  "the kernel's CAN_RAW is too old");
+    }
+  } else if (options.filter_count > 0) {
     can_filter filters[kMaxFilters]{};
     for (std::size_t i = 0; i < options.filter_count; ++i) {
       const CanFilter& f = options.filters[i];

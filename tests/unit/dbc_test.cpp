@@ -54,8 +54,10 @@ std::map<std::uint32_t, DbcFrame> load_dbc(const std::string& path) {
 
 std::vector<FrameSpec> code_frames() {
   std::vector<FrameSpec> v;
-  for (const auto& f : controller::kFrames) v.push_back(f);
-  for (const auto& f : axes::kFrames) v.push_back(f);
+  for (const auto& f : controller::kFrames)
+    v.push_back(f);
+  for (const auto& f : axes::kFrames)
+    v.push_back(f);
   return v;
 }
 
@@ -104,7 +106,8 @@ TEST(Dbc, SignalTableMatchesTheEncoder) {
     return static_cast<double>(static_cast<std::int64_t>(v)) * sp.factor;
   };
   std::map<std::string, double> by_name;
-  for (const auto& sp : kJointFrameSignals) by_name[sp.name] = field(sp);
+  for (const auto& sp : kJointFrameSignals)
+    by_name[sp.name] = field(sp);
   EXPECT_EQ(by_name["Counter"], 77);
   EXPECT_EQ(by_name["Flags"], kJointModified);
   EXPECT_EQ(by_name["Seq"], 0xABCDEF01u);

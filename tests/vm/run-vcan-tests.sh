@@ -2,14 +2,14 @@
 # make test-vcan: the SocketCAN tests on a real Linux CAN stack inside a qemu VM.
 #   tests/vm/run-vcan-tests.sh [BUILD_DIR]
 # 1. fetch Debian's kernel and CAN modules once (fetch-kernel.sh, cached),
-# 2. build the VM's programs statically (vm-targets.txt, in build-static/),
+# 2. build the VM's programs (vm-targets.txt) in BUILD_DIR,
 # 3. pack an initramfs: busybox, the CAN modules, can-utils with their shared libraries,
-#    build-static/bin/*, /init, guest-tests.sh, guest-lib.sh and guest.d/,
+#    those programs with their shared libraries, /init, guest-tests.sh, guest-lib.sh and guest.d/,
 # 4. boot it under qemu-system-x86_64 (TCG, no KVM needed) with a time limit,
 # 5. collect the TCSS-RESULT lines from the serial log, run the host checks in host.d/, and
 #    fail on any FAIL or on a name of expected-results.txt that is missing.
 # Environment: TCSS_VM_CACHE (kernel cache; default /var/cache/tcss-vm, or BUILD/vm-cache when
-# that is not writable), TCSS_STATIC_BUILD (default build-static), TCSS_VM_TARGETS (overrides
+# that is not writable), TCSS_VM_TARGETS (overrides
 # vm-targets.txt), TCSS_VM_TOOLS (host programs copied with their libraries), TCSS_VM_TIMEOUT_S
 # (default 180), TCSS_VM_MEM_MB (default 512), JOBS. docs/vcan-vm.md explains it all.
 set -euo pipefail
@@ -21,7 +21,6 @@ build=${1:-build}
 mkdir -p "$build"
 build=$(cd "$build" && pwd)
 work="$build/vm"
-static_build=${TCSS_STATIC_BUILD:-build-static}
 timeout_s=${TCSS_VM_TIMEOUT_S:-180}
 mem_mb=${TCSS_VM_MEM_MB:-512}
 jobs=${JOBS:-2}
@@ -49,21 +48,18 @@ fi
 kdir=$("$here/fetch-kernel.sh" "$cache")
 say "kernel $(cat "$kdir/kernel-release") from $kdir ($(elapsed) s)"
 
-# 2. Static programs.
+# 2. Programs: the targets of vm-targets.txt from the normal build, copied with the shared
+# libraries ldd lists (libccd and toml++ exist only as shared libraries in Debian, so the
+# programs are not linked statically).
 if [ -n "${TCSS_VM_TARGETS:-}" ]; then
   read -r -a targets <<<"$TCSS_VM_TARGETS"
 else
   mapfile -t targets < <(sed 's/#.*//; s/[[:space:]]//g; /^$/d' "$here/vm-targets.txt")
 fi
-if [ ! -f "$static_build/CMakeCache.txt" ]; then
-  say "configuring $static_build (-DTCSS_STATIC=ON)"
-  cmake -S . -B "$static_build" -DTCSS_STATIC=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo >"$work.cmake.log" 2>&1 ||
-    { cat "$work.cmake.log"; die "cmake configure of $static_build failed"; }
-fi
-say "building ${targets[*]} statically in $static_build"
-cmake --build "$static_build" -j "$jobs" --target "${targets[@]}" >"$work.build.log" 2>&1 ||
-  { tail -n 40 "$work.build.log"; die "static build failed (log: $work.build.log)"; }
-say "static build done ($(elapsed) s)"
+[ -f "$build/CMakeCache.txt" ] || die "$build is not configured; run make build first"
+say "building ${targets[*]} in $build"
+cmake --build "$build" -j "$jobs" --target "${targets[@]}" >"$work.build.log" 2>&1 ||
+  { tail -n 40 "$work.build.log"; die "build failed (log: $work.build.log)"; }
 
 # 3. Initramfs.
 rm -rf "$work"
@@ -94,12 +90,12 @@ for tool in $tools; do
   copy_with_libs "$path" "/usr/bin/$tool"
 done
 nbin=0
-for exe in "$static_build"/bin/*; do
-  [ -f "$exe" ] && [ -x "$exe" ] || continue
-  copy_with_libs "$exe" "/opt/tcss/bin/$(basename "$exe")"
+for t in "${targets[@]}"; do
+  exe="$build/bin/$t"
+  [ -x "$exe" ] || die "$exe was not built"
+  copy_with_libs "$exe" "/opt/tcss/bin/$t"
   nbin=$((nbin + 1))
 done
-[ $nbin -gt 0 ] || die "no programs in $static_build/bin"
 cp "$here/init" "$stage/init"
 cp "$here/guest-tests.sh" "$here/guest-lib.sh" "$stage/tcss/"
 cp -r "$here/guest.d" "$stage/tcss/guest.d"
