@@ -33,3 +33,11 @@ foreach(src IN LISTS TCSS_SCRIPT_TESTS)
   add_test(NAME ${name} COMMAND bash ${src} ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
   set_tests_properties(${name} PROPERTIES LABELS script TIMEOUT 900)
 endforeach()
+
+# Small helper executables the script tests drive (build/bin/<name>), one per tests/tools/*.cpp.
+file(GLOB TCSS_TEST_TOOLS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp)
+foreach(src IN LISTS TCSS_TEST_TOOLS)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE ${TCSS_TEST_LIBS})
+endforeach()

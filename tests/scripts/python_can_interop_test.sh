@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Interop of tcss's candump log writer/reader with python-can (Debian's python3-can, run by
+# /usr/bin/python3) and, where installed, with can-utils' log parser. ctest runs it as
+#   bash tests/scripts/python_can_interop_test.sh SRC_DIR BUILD_DIR
+set -euo pipefail
+src=${1:?source dir}
+build=${2:?build dir}
+tool="$build/bin/candump_log_tool"
+if [[ ! -x "$tool" ]]; then
+  echo "python_can_interop_test: $tool is missing; run make build first" >&2
+  exit 1
+fi
+if ! /usr/bin/python3 -c 'import can' 2>/dev/null; then
+  echo "python_can_interop_test: /usr/bin/python3 has no python-can (apt-get install python3-can)" >&2
+  exit 1
+fi
+work=$(mktemp -d "${TMPDIR:-/tmp}/tcss-interop.XXXXXX")
+trap 'rm -rf "$work"' EXIT
+/usr/bin/python3 "$src/tests/scripts/python_can_interop.py" "$tool" "$work"
