@@ -21,11 +21,22 @@ constexpr std::size_t kReadChunk = 1u << 20;
 constexpr std::size_t kMaxInterfaces = 1024;
 constexpr char kHexUpper[] = "0123456789ABCDEF";
 
+constexpr std::array<std::int8_t, 256> make_hex_table() {
+  std::array<std::int8_t, 256> t{};
+  for (auto& v : t)
+    v = -1;
+  for (int c = '0'; c <= '9'; ++c)
+    t[static_cast<std::size_t>(c)] = static_cast<std::int8_t>(c - '0');
+  for (int c = 'A'; c <= 'F'; ++c)
+    t[static_cast<std::size_t>(c)] = static_cast<std::int8_t>(c - 'A' + 10);
+  for (int c = 'a'; c <= 'f'; ++c)
+    t[static_cast<std::size_t>(c)] = static_cast<std::int8_t>(c - 'a' + 10);
+  return t;
+}
+constexpr std::array<std::int8_t, 256> kHexTable = make_hex_table();
+
 int hex_value(char c) noexcept {
-  if (c >= '0' && c <= '9') return c - '0';
-  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-  return -1;
+  return kHexTable[static_cast<unsigned char>(c)];
 }
 
 bool is_blank(char c) noexcept {
@@ -339,6 +350,15 @@ CandumpLineKind parse_candump_line(std::string_view line, CandumpLine& out,
     const std::size_t max_len = fd ? kCanFdMaxDlen : kCanMaxDlen;
     std::size_t len = 0;
     const std::size_t data_begin = p;
+    // Fast path: plain hex pairs. Anything else (separators, errors, '_') goes to the careful
+    // loop below, which also produces the messages.
+    while (p + 1 < fe && len < max_len) {
+      const int hi = hex_value(line[p]);
+      const int lo = hex_value(line[p + 1]);
+      if ((hi | lo) < 0) break;
+      f.data[len++] = static_cast<std::uint8_t>((hi << 4) | lo);
+      p += 2;
+    }
     while (p < fe) {
       const char c = line[p];
       if (c == '.') {  // optional byte separator (candump -L never writes it; lib.c accepts it)

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <csignal>
 #include <cstring>
@@ -107,8 +108,10 @@ bool LogWriter::open(const LogWriterOptions& options) {
              " must be a power of two between 2 and 1048576";
     return false;
   }
-  if (options.producers > kMaxProducers) {
-    error_ = "at most 64 producers are supported, not " + std::to_string(options.producers);
+  const std::size_t rings = options.producers == 0 ? options.interfaces.size() : options.producers;
+  if (rings > kMaxProducers) {
+    error_ = "at most 64 rings are supported, not " + std::to_string(rings) +
+             " (set producers when logging more than 64 interfaces)";
     return false;
   }
   if (options.reorder_window_ns < 0 || options.poll_period_ns <= 0 || options.flush_period_ns < 0) {
@@ -126,7 +129,7 @@ bool LogWriter::open(const LogWriterOptions& options) {
   file_buf_.assign(kFileBufferBytes, '\0');
   std::setvbuf(file_, file_buf_.data(), _IOFBF, file_buf_.size());
 
-  ring_count_ = options.producers == 0 ? options.interfaces.size() : options.producers;
+  ring_count_ = rings;
   rings_.clear();
   for (std::size_t k = 0; k < ring_count_; ++k) {
     rings_.push_back(std::make_unique<detail::LogSpscRing>(options.ring_capacity));
@@ -226,10 +229,16 @@ std::size_t LogWriter::drain(bool all, std::size_t* popped_out) {
   std::size_t lines = 0;
   detail::LogEntry e;
   const LaterFirst later;
+  // Snapshot every ring's fill level first and pop only that much: every frame of this pass
+  // was queued before the snapshot, so a frame queued later (by a producer whose timestamps
+  // follow its queueing order) cannot be older than the ones this pass writes. At most one
+  // ring's worth per pass, so a busy producer cannot starve the others.
+  std::array<std::size_t, kMaxProducers> take{};
+  for (std::size_t r = 0; r < ring_count_; ++r)
+    take[r] = rings_[r]->size_for_consumer();
   for (std::size_t r = 0; r < ring_count_; ++r) {
     detail::LogSpscRing& ring = *rings_[r];
-    // At most one ring's worth per pass, so a busy producer cannot starve the others.
-    for (std::size_t k = 0; k < ring.capacity() && ring.try_pop(e); ++k) {
+    for (std::size_t k = 0; k < take[r] && ring.try_pop(e); ++k) {
       if (heap_.size() == heap_cap_) {  // hold no more than heap_cap_: emit the oldest
         std::pop_heap(heap_.begin(), heap_.end(), later);
         emit(heap_.back().entry);

@@ -77,6 +77,11 @@ class LogSpscRing {
     return true;
   }
 
+  /// Consumer side: frames queued now (more may arrive at once).
+  [[nodiscard]] std::size_t size_for_consumer() const noexcept {
+    return head_.load(std::memory_order_acquire) - tail_.load(std::memory_order_relaxed);
+  }
+
   [[nodiscard]] std::size_t capacity() const noexcept { return capacity_; }
 
  private:
