@@ -38,11 +38,15 @@ bool is_pow2(std::size_t v) noexcept {
   return v >= 2 && (v & (v - 1)) == 0;
 }
 
-// Min-heap order on (t_ns, seq) for std::push_heap/pop_heap (which build max-heaps).
+// Min-heap order on (t_ns, ring, seq) for std::push_heap/pop_heap (which build max-heaps). The
+// tie-break does not depend on when the rings were drained, so a log written in virtual time
+// is the same whatever the drain schedule.
 struct LaterFirst {
   template <class P>
   bool operator()(const P& a, const P& b) const noexcept {
-    return a.t_ns > b.t_ns || (a.t_ns == b.t_ns && a.seq > b.seq);
+    if (a.t_ns != b.t_ns) return a.t_ns > b.t_ns;
+    if (a.ring != b.ring) return a.ring > b.ring;
+    return a.seq > b.seq;
   }
 };
 
@@ -82,7 +86,7 @@ LogWriter::~LogWriter() {
 }
 
 bool LogWriter::open(const LogWriterOptions& options) {
-  if (open_) {
+  if (open_.load()) {
     error_ = "the log writer is already open on " + options_.path + "; close it first";
     return false;
   }
@@ -138,7 +142,7 @@ bool LogWriter::open(const LogWriterOptions& options) {
   heap_cap_ = std::min<std::size_t>(2 * ring_count_ * options.ring_capacity, kMaxRingCapacity);
   heap_.clear();
   heap_.reserve(heap_cap_);
-  seq_ = 0;
+  ring_seq_.assign(ring_count_, 0);
   max_t_seen_ = 0;
   last_written_t_ = 0;
   have_written_ = false;
@@ -161,13 +165,13 @@ bool LogWriter::open(const LogWriterOptions& options) {
   last_flush_mono_ns_ = now;
   last_pop_mono_ns_ = now;
   seen_flush_generation_ = g_flush_generation.load(std::memory_order_acquire);
-  open_ = true;
+  open_.store(true, std::memory_order_release);
   if (options.start_thread) {
     try {
       thread_ = std::thread([this] { thread_main(); });
     } catch (const std::system_error& e) {
       error_ = std::string("cannot start the log writer thread: ") + e.what();
-      open_ = false;
+      open_.store(false);
       std::fclose(file_);
       file_ = nullptr;
       return false;
@@ -178,7 +182,8 @@ bool LogWriter::open(const LogWriterOptions& options) {
 
 bool LogWriter::write_from_rt(LogProducer producer, std::uint16_t iface_index,
                               const CanFrame& frame, std::int64_t t_ns) noexcept {
-  if (!open_ || producer.index >= ring_count_ || iface_index >= options_.interfaces.size()) {
+  if (!open_.load(std::memory_order_acquire) || producer.index >= ring_count_ ||
+      iface_index >= options_.interfaces.size()) {
     rejected_.fetch_add(1, std::memory_order_relaxed);
     return false;
   }
@@ -246,7 +251,7 @@ std::size_t LogWriter::drain(bool all, std::size_t* popped_out) {
         ++lines;
       }
       max_t_seen_ = std::max(max_t_seen_, e.t_ns);
-      heap_.push_back(Pending{e.t_ns, seq_++, e});
+      heap_.push_back(Pending{e.t_ns, static_cast<std::uint32_t>(r), ring_seq_[r]++, e});
       std::push_heap(heap_.begin(), heap_.end(), later);
       ++popped;
     }
@@ -317,7 +322,7 @@ void LogWriter::thread_main() {
 }
 
 std::size_t LogWriter::pump(bool all) {
-  if (!open_ || thread_.joinable()) return 0;
+  if (!open_.load() || thread_.joinable()) return 0;
   const std::uint64_t before = written_.load(std::memory_order_relaxed);
   service_flush_request();
   drain(all, nullptr);
@@ -325,7 +330,8 @@ std::size_t LogWriter::pump(bool all) {
 }
 
 bool LogWriter::close() {
-  if (!open_) return !io_failed_;
+  if (!open_.load()) return !io_failed_;
+  open_.store(false, std::memory_order_release);  // later write_from_rt calls are rejected
   if (thread_.joinable()) {
     stop_.store(true, std::memory_order_release);
     thread_.join();
@@ -337,7 +343,6 @@ bool LogWriter::close() {
   flush_file();
   if (std::fclose(file_) != 0) io_failed_ = true;
   file_ = nullptr;
-  open_ = false;
   if (options_.report_on_close) {
     const unsigned long long lost = frames_lost();
     if (lost == 0 && !io_failed_) {

@@ -134,10 +134,11 @@ class LogWriter {
   LogWriter& operator=(const LogWriter&) = delete;
 
   /// Init time: checks the options, opens the file, allocates the rings and starts the writer
-  /// thread. False with error() = a sentence when anything is wrong.
+  /// thread. False with error() = a sentence when anything is wrong. Call it before the
+  /// producer threads start logging, and close() after they stopped.
   [[nodiscard]] bool open(const LogWriterOptions& options);
   [[nodiscard]] const std::string& error() const noexcept { return error_; }
-  [[nodiscard]] bool is_open() const noexcept { return open_; }
+  [[nodiscard]] bool is_open() const noexcept { return open_.load(std::memory_order_acquire); }
 
   /// @rt_safe Logs one frame. With producers = 0 (one ring per interface) it goes through the
   /// ring of `iface_index`; with producers > 0 through ring 0 (a single producer thread).
@@ -179,7 +180,8 @@ class LogWriter {
   };
   struct Pending {
     std::int64_t t_ns;
-    std::uint64_t seq;
+    std::uint32_t ring;
+    std::uint64_t seq;  ///< position in its ring: equal timestamps keep ring, then FIFO order
     detail::LogEntry entry;
   };
 
@@ -194,15 +196,15 @@ class LogWriter {
 
   LogWriterOptions options_{};
   std::string error_;
-  bool open_ = false;
+  std::atomic<bool> open_{false};  // release in open(), acquire on the RT side
   std::FILE* file_ = nullptr;
   std::vector<char> file_buf_;
   std::vector<std::unique_ptr<detail::LogSpscRing>> rings_;
   std::unique_ptr<ProducerCounters[]> counters_;
   std::size_t ring_count_ = 0;
-  std::vector<Pending> heap_;  // reserved at open(); min-heap on (t_ns, seq)
+  std::vector<Pending> heap_;  // reserved at open(); min-heap on (t_ns, ring, seq)
   std::size_t heap_cap_ = 0;
-  std::uint64_t seq_ = 0;
+  std::vector<std::uint64_t> ring_seq_;  // frames popped per ring
   std::int64_t max_t_seen_ = 0;
   std::int64_t last_written_t_ = 0;
   bool have_written_ = false;

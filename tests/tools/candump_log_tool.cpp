@@ -2,12 +2,17 @@
 //
 //   candump_log_tool write OUT.log   writes frames of every kind on vcan0..vcan2 with LogWriter
 //                                    and prints them as JSON lines (what the file should hold)
+//   candump_log_tool record OUT.log  logs a frame per millisecond until SIGINT/SIGTERM, then
+//                                    closes the log and prints the frames offered
 //   candump_log_tool dump IN.log [--lenient] [--per-interface]
 //                                    reads a log with CandumpReader and prints its frames as
 //                                    JSON lines, then one {"stats": ...} line; exit 2 on error
+#include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "hal/candump_log.hpp"
@@ -106,6 +111,43 @@ int cmd_write(const char* path) {
   return w.frames_lost() == 0 ? 0 : 1;
 }
 
+// Logs a frame every millisecond from a producer thread until SIGINT/SIGTERM, the way a tcss
+// main() is meant to use the writer; prints the number of frames offered on stdout.
+int cmd_record(const char* path) {
+  using namespace tcss::hal;
+  if (!install_log_signal_handlers()) {
+    std::fprintf(stderr, "candump_log_tool: cannot install signal handlers\n");
+    return 2;
+  }
+  LogWriterOptions o;
+  o.path = path;
+  o.interfaces = {"vcan0"};
+  LogWriter w;
+  if (!w.open(o)) {
+    std::fprintf(stderr, "candump_log_tool: %s\n", w.error().c_str());
+    return 2;
+  }
+  std::fprintf(stderr, "recording\n");
+  std::uint32_t n = 0;
+  std::thread producer([&] {
+    CanFrame f;
+    f.id = 0x321;
+    f.len = 4;
+    while (!log_stop_requested()) {
+      std::memcpy(f.data.data(), &n, 4);
+      timespec now{};
+      clock_gettime(CLOCK_MONOTONIC, &now);
+      (void)w.write_from_rt(0, f, now.tv_sec * 1'000'000'000ll + now.tv_nsec);
+      ++n;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  });
+  producer.join();
+  const bool ok = w.close();
+  std::printf("%llu\n", static_cast<unsigned long long>(w.frames_offered()));
+  return ok ? 0 : 2;
+}
+
 int cmd_dump(const char* path, bool lenient, bool per_interface) {
   using namespace tcss::hal;
   CandumpReaderOptions ro;
@@ -142,6 +184,7 @@ int cmd_dump(const char* path, bool lenient, bool per_interface) {
 
 int main(int argc, char** argv) {
   if (argc >= 3 && std::strcmp(argv[1], "write") == 0) return cmd_write(argv[2]);
+  if (argc >= 3 && std::strcmp(argv[1], "record") == 0) return cmd_record(argv[2]);
   if (argc >= 3 && std::strcmp(argv[1], "dump") == 0) {
     bool lenient = false;
     bool per_interface = false;
@@ -152,7 +195,7 @@ int main(int argc, char** argv) {
     return cmd_dump(argv[2], lenient, per_interface);
   }
   std::fprintf(stderr,
-               "usage: candump_log_tool write OUT.log | dump IN.log [--lenient] "
+               "usage: candump_log_tool write OUT.log | record OUT.log | dump IN.log [--lenient] "
                "[--per-interface]\n");
   return 2;
 }

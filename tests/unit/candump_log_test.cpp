@@ -163,6 +163,9 @@ TEST(CandumpParse, GivenOtherWritersDialectsWhenParsedThenTheyAreAccepted) {
       {"(1.000001) vcan0 123#r8", 0x123, kFlagRtr, 8, 1'000'001'000, LogDirection::kNone},
       {"(1.000001) vcan0 123#11\r", 0x123, 0, 1, 1'000'001'000, LogDirection::kNone},
       {"  (1.123456789)\tvcan0\t123##0", 0x123, kFlagFd, 0, 1'123'456'789, LogDirection::kNone},
+      // candump -L on several interfaces right-aligns the names to the longest one
+      {"(1700000000.000123)  vcan0 123#00", 0x123, 0, 1, 1'700'000'000'000'123'000,
+       LogDirection::kNone},
       // a newer candump writes the FDF bit (4) in the flags nibble
       {"(1.0) vcan0 123##5112233", 0x123, kFlagFd | kFlagBrs, 3, 1'000'000'000,
        LogDirection::kNone},

@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -259,6 +260,29 @@ TEST(LogWriter, GivenAnOpenWriterWhenAFlushIsRequestedFromASignalThenTheFileHold
     lines = count_lines(read_all(path));
   }
   EXPECT_EQ(lines, 100u);
+  ASSERT_TRUE(w.close());
+  std::remove(path.c_str());
+}
+
+TEST(LogWriter, GivenInstalledHandlersWhenSigtermArrivesThenStopIsRequestedAndTheLogFlushed) {
+  const std::string path = temp_path("sigterm.log");
+  LogWriterOptions o = base_options(path);
+  o.flush_period_ns = 3'600'000'000'000;
+  o.reorder_window_ns = 3'600'000'000'000;
+  LogWriter w;
+  ASSERT_TRUE(w.open(o)) << w.error();
+  ASSERT_TRUE(install_log_signal_handlers());
+  EXPECT_FALSE(log_stop_requested());
+  for (int i = 0; i < 10; ++i)
+    ASSERT_TRUE(w.write_from_rt(0, frame_with(0x9, i), 1000 * i));
+  std::raise(SIGTERM);  // runs the handler; SA_RESETHAND restores the default afterwards
+  EXPECT_TRUE(log_stop_requested());
+  std::size_t lines = 0;
+  for (int k = 0; k < 200 && lines < 10; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    lines = count_lines(read_all(path));
+  }
+  EXPECT_EQ(lines, 10u);
   ASSERT_TRUE(w.close());
   std::remove(path.c_str());
 }
