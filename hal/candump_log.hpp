@@ -100,8 +100,9 @@ struct CandumpIssue {
 [[nodiscard]] CandumpLineKind parse_candump_line(std::string_view line, CandumpLine& out,
                                                  CandumpIssue& issue) noexcept;
 
-/// Formats one frame as a candump -L line ending in '\n' into `buf` (NUL-terminated).
-/// `t_log_ns` < 0 is written as 0. Returns the line length without the NUL, or 0 when the
+/// Formats one frame as a candump -L line ending in '\n' into `buf` (NUL-terminated); `cap`
+/// must be at least kCandumpMaxLineLen + 1. `t_log_ns` is truncated to whole microseconds;
+/// < 0 is written as 0. Returns the line length without the NUL, or 0 when the
 /// frame cannot be written (len beyond 8/64, invalid FD length, RTR on an FD frame, interface
 /// name empty/too long/with blanks or '#', buffer too small). No allocation.
 /// @rt_safe
