@@ -283,10 +283,12 @@ bool LogWriter::service_flush_request() {
   const std::uint32_t gen = g_flush_generation.load(std::memory_order_acquire);
   if (gen == seen_flush_generation_) return false;
   seen_flush_generation_ = gen;
+  // A few passes at most: producers may still be running and must not keep us here.
   std::size_t popped = 0;
-  do {
+  for (int pass = 0; pass < 4; ++pass) {
     drain(true, &popped);
-  } while (popped != 0);
+    if (popped == 0) break;
+  }
   flush_file();
   if (file_ != nullptr) fdatasync(fileno(file_));
   return true;
