@@ -139,6 +139,7 @@ bool LogWriter::open(const LogWriterOptions& options) {
     rings_.push_back(std::make_unique<detail::LogSpscRing>(options.ring_capacity));
   }
   counters_ = std::make_unique<ProducerCounters[]>(ring_count_);
+  written_per_iface_ = std::make_unique<std::atomic<std::uint64_t>[]>(options.interfaces.size());
   heap_cap_ = std::min<std::size_t>(2 * ring_count_ * options.ring_capacity, kMaxRingCapacity);
   heap_.clear();
   heap_.reserve(heap_cap_);
@@ -227,6 +228,7 @@ void LogWriter::emit(const detail::LogEntry& e) {
   }
   ++written_since_flush_;
   written_.fetch_add(1, std::memory_order_relaxed);
+  written_per_iface_[e.iface_index].fetch_add(1, std::memory_order_relaxed);
 }
 
 std::size_t LogWriter::drain(bool all, std::size_t* popped_out) {
@@ -382,6 +384,16 @@ std::uint64_t LogWriter::frames_lost_ring_full() const noexcept {
     n += counters_[k].lost_full.load(std::memory_order_relaxed);
   }
   return n;
+}
+
+std::uint64_t LogWriter::frames_written_on(std::uint16_t iface_index) const noexcept {
+  if (!written_per_iface_ || iface_index >= options_.interfaces.size()) return 0;
+  return written_per_iface_[iface_index].load(std::memory_order_relaxed);
+}
+
+std::uint64_t LogWriter::frames_lost_ring_full(LogProducer producer) const noexcept {
+  if (producer.index >= ring_count_) return 0;
+  return counters_[producer.index].lost_full.load(std::memory_order_relaxed);
 }
 
 std::uint64_t LogWriter::frames_lost() const noexcept {

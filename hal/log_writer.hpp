@@ -168,6 +168,11 @@ class LogWriter {
   /// Lost = ring full + rejected (bad index, unwritable frame) + I/O errors.
   [[nodiscard]] std::uint64_t frames_lost() const noexcept;
   [[nodiscard]] std::uint64_t frames_lost_ring_full() const noexcept;
+  /// Lines written for one interface (0 for an unknown index), e.g. for a per-bus summary. A
+  /// failed fflush corrects only the totals, not these.
+  [[nodiscard]] std::uint64_t frames_written_on(std::uint16_t iface_index) const noexcept;
+  /// Frames one ring could not take (per producer; with producers = 0, per interface).
+  [[nodiscard]] std::uint64_t frames_lost_ring_full(LogProducer producer) const noexcept;
   [[nodiscard]] std::uint64_t frames_out_of_order() const noexcept {
     return out_of_order_.load(std::memory_order_relaxed);
   }
@@ -201,6 +206,7 @@ class LogWriter {
   std::vector<char> file_buf_;
   std::vector<std::unique_ptr<detail::LogSpscRing>> rings_;
   std::unique_ptr<ProducerCounters[]> counters_;
+  std::unique_ptr<std::atomic<std::uint64_t>[]> written_per_iface_;
   std::size_t ring_count_ = 0;
   std::vector<Pending> heap_;  // reserved at open(); min-heap on (t_ns, ring, seq)
   std::size_t heap_cap_ = 0;

@@ -160,6 +160,11 @@ TEST(LogWriter, GivenATinyRingAndAStalledConsumerWhenFramesAreOfferedThenDropsAr
   EXPECT_TRUE(w.close());
   const std::string err = testing::internal::GetCapturedStderr();
   EXPECT_EQ(w.frames_written(), 7u);
+  EXPECT_EQ(w.frames_written_on(0), 4u);
+  EXPECT_EQ(w.frames_written_on(1), 3u);
+  EXPECT_EQ(w.frames_written_on(2), 0u);
+  EXPECT_EQ(w.frames_lost_ring_full(LogProducer{0}), 6u);
+  EXPECT_EQ(w.frames_lost_ring_full(LogProducer{1}), 0u);
   EXPECT_EQ(w.frames_lost(), 6u);
   EXPECT_EQ(w.frames_written() + w.frames_lost(), w.frames_offered());
   EXPECT_NE(err.find("log: 6 frames lost"), std::string::npos) << err;
