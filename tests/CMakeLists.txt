@@ -41,3 +41,11 @@ foreach(src IN LISTS TCSS_SCRIPT_TESTS)
   set_tests_properties(${name} PROPERTIES LABELS script TIMEOUT 900)
 endforeach()
 add_subdirectory(vm)
+
+# Small helper executables the script tests drive (build/bin/<name>), one per tests/tools/*.cpp.
+file(GLOB TCSS_TEST_TOOLS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp)
+foreach(src IN LISTS TCSS_TEST_TOOLS)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE ${TCSS_TEST_LIBS})
+endforeach()
