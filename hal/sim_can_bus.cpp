@@ -174,12 +174,13 @@ IoResult SimCanBus::try_send(const CanFrame& frame) noexcept {
   f.t_rx_ns = monotonic_now_ns();
   const std::uint64_t index = seg_->write_index.fetch_add(1, std::memory_order_acq_rel);
   Slot& slot = seg_->slots[index & (kSlots - 1)];
+  // Seqlock without fences (ThreadSanitizer understands it): the release stores of the words
+  // keep the odd sequence number ahead of them; free on x86.
   slot.seq.store(2 * index + 1, std::memory_order_relaxed);
-  std::atomic_thread_fence(std::memory_order_release);
   std::uint64_t words[sim_detail::kWords];
   std::memcpy(words, &f, sizeof f);
   for (std::size_t i = 0; i < sim_detail::kWords; ++i) {
-    slot.words[i].store(words[i], std::memory_order_relaxed);
+    slot.words[i].store(words[i], std::memory_order_release);
   }
   slot.sender.store(node_id_, std::memory_order_relaxed);
   slot.seq.store(2 * index + 2, std::memory_order_release);
@@ -226,11 +227,11 @@ IoResult SimCanBus::try_receive(CanFrame& frame) noexcept {
       continue;
     }
     std::uint64_t words[sim_detail::kWords];
+    // Acquire loads keep the second sequence read after the copy.
     for (std::size_t i = 0; i < sim_detail::kWords; ++i) {
-      words[i] = slot.words[i].load(std::memory_order_relaxed);
+      words[i] = slot.words[i].load(std::memory_order_acquire);
     }
-    const std::uint32_t sender = slot.sender.load(std::memory_order_relaxed);
-    std::atomic_thread_fence(std::memory_order_acquire);
+    const std::uint32_t sender = slot.sender.load(std::memory_order_acquire);
     const std::uint64_t s2 = slot.seq.load(std::memory_order_relaxed);
     ++cursor_;
     if (s2 != want) {
