@@ -16,6 +16,7 @@
 #include "drivers/controller/controller_link.hpp"
 #include "firmware/frame_log.hpp"
 #include "hal/clock.hpp"
+#include "hal/log_writer.hpp"
 #include "hal/periodic_timer.hpp"
 
 namespace tcss::firmware {

@@ -81,15 +81,18 @@ BENCHMARK(BM_SimBusSendReceive);
 // telemetry, and the emulated axes computer consumes and reports feedback.
 void BM_PassThroughPeriodWithPeers(benchmark::State& state) {
   auto rig = std::make_unique<test::LockstepRig>();
-  for (int i = 0; i < 20; ++i) rig->step();
-  for (auto _ : state) benchmark::DoNotOptimize(rig->step());
+  for (int i = 0; i < 20; ++i)
+    rig->step();
+  for (auto _ : state)
+    benchmark::DoNotOptimize(rig->step());
 }
 BENCHMARK(BM_PassThroughPeriodWithPeers);
 
 // The firmware's tick alone (ControlCycle::run_tick), timed around the call only.
 void BM_PassThroughControlTick(benchmark::State& state) {
   auto rig = std::make_unique<test::LockstepRig>();
-  for (int i = 0; i < 20; ++i) rig->step();
+  for (int i = 0; i < 20; ++i)
+    rig->step();
   for (auto _ : state) {
     const std::int64_t due = rig->timer.due_ns(rig->timer.stats().ticks);
     rig->clock.set_ns(due - 1'000'000);
@@ -102,7 +105,8 @@ void BM_PassThroughControlTick(benchmark::State& state) {
     const auto t1 = std::chrono::steady_clock::now();
     state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
     hal::CanFrame f;
-    while (rig->ax_bus->try_receive(f) == hal::IoResult::kOk) rig->axes_computer.on_frame(f);
+    while (rig->ax_bus->try_receive(f) == hal::IoResult::kOk)
+      rig->axes_computer.on_frame(f);
     rig->clock.set_ns(tick.t_due_ns + 1'000'000);
     rig->axes_computer.step(rig->seq, rig->clock.now_ns(), *rig->ax_bus);
     ++rig->seq;

@@ -46,6 +46,20 @@ assert summary["bus"] == "sim"
 assert summary["setpoints_forwarded"] == len(sent), summary["setpoints_forwarded"]
 ctl = summary["frames"]["controller"]
 assert ctl["crc_errors"] == 0 and ctl["counter_errors"] == 0 and ctl["dropped"] == 0, ctl
+# python-can (Debian's python3-can) reads the firmware's candump log; its frame counts per ID
+# must match the firmware's own summary.
+import can
+per_id = {}
+for msg in can.CanutilsLogReader(f"{work}/fw/frames.log"):
+    per_id[msg.arbitration_id] = per_id.get(msg.arbitration_id, 0) + 1
+axes = summary["frames"]["axes"]
+assert per_id.get(0x100, 0) + per_id.get(0x101, 0) == ctl["rx"], (per_id, ctl)
+assert per_id.get(0x080, 0) + per_id.get(0x081, 0) == axes["tx"], (per_id, axes)
+assert per_id.get(0x090, 0) + per_id.get(0x091, 0) == axes["rx"], (per_id, axes)
+assert summary["log"]["frames_lost"] == 0, summary["log"]
+assert summary["log"]["frames_written"] == sum(per_id.values()), (summary["log"], per_id)
+print(f"integration: python-can read {sum(per_id.values())} frames of the firmware's log; "
+      f"counts per ID match summary.json")
 print(f"integration: {len(sent)} set points sent, all forwarded unmodified and in order "
       f"({held} hold frames after the controller stopped)")
 PY
