@@ -5,6 +5,9 @@ JOBS       ?= $(shell nproc)
 BUILD_TYPE ?= RelWithDebInfo
 DURATION_S ?= 10
 CTEST_ARGS ?=
+# Tests of code shared between threads, run under ThreadSanitizer by `make tsan`, plus the
+# three-process integration (the firmware's rx, control, telemetry and log-writer threads).
+TSAN_TESTS = ^(SpscRing|SimBus|LogWriter|NoHeap)\.
 
 SOURCES = $(shell git ls-files '*.cpp' '*.hpp' 2>/dev/null || find control hal drivers firmware sim-bus tests -name '*.[ch]pp')
 
@@ -75,7 +78,8 @@ asan:
 tsan:
 	cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=Debug -DTCSS_SANITIZE=thread
 	cmake --build build-tsan -j $(JOBS)
-	cd build-tsan && ctest --output-on-failure -j $(JOBS) -L 'tsan' $(CTEST_ARGS)
+	cd build-tsan && ctest --output-on-failure -j $(JOBS) -R '$(TSAN_TESTS)' $(CTEST_ARGS)
+	bash tests/scripts/integration_sim_test.sh . build-tsan
 
 clean:
 	rm -rf $(BUILD) build-asan build-tsan out

@@ -32,6 +32,7 @@ options:
                         this at a tick (default 6: one 4 ms cycle missing + 2 ms jitter)
   --lost-after-ms MS    ... and lost (latched fault) past this (default 14: three cycles)
   --no-mlock            do not lock memory
+  --ready-file PATH     create PATH once the buses are open and the tasks run
   --quiet               no human summary on stdout
   -h, --help            this text
 )";
@@ -98,6 +99,8 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--no-mlock") {
       cfg.rt.lock_memory = false;
+    } else if (a == "--ready-file") {
+      cfg.ready_file = value();
     } else if (a == "--quiet") {
       cfg.quiet = true;
     } else {

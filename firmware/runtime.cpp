@@ -171,6 +171,10 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
   if (!result.rt.warnings.empty()) {
     std::fprintf(stderr, "tcss-firmware: warning: %s\n", result.rt.warnings.c_str());
   }
+  if (!cfg.ready_file.empty()) {
+    // Peers and scripts wait for this file: from now on no frame sent to us is missed.
+    if (std::FILE* f = std::fopen(cfg.ready_file.c_str(), "w")) std::fclose(f);
+  }
   const std::int64_t t_start = clock.now_ns();
   timer.start(t_start + cfg.cycle.period_ns);
   const auto max_ticks =

@@ -38,6 +38,7 @@ struct RuntimeConfig {
   int control_cpu = -1;
   CycleConfig cycle{};
   bool quiet = false;
+  std::string ready_file;  ///< created once the buses are open and the tasks run ("" = none)
 };
 
 struct RuntimeResult {

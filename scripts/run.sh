@@ -39,20 +39,26 @@ fi
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT INT TERM
-# The peers outlive the firmware's run by a margin so that it sees a live controller and axes
-# computer from its first to its last cycle.
+# The peers are started first and stopped after the firmware, so that it sees a live
+# controller and axes computer from its first to its last cycle.
 peer_s=$(awk -v d="$duration" 'BEGIN { print d + 1.5 }')
 "$bin/tcss-sim-axes" --transport "$transport" --iface vcan2 --duration-s "$peer_s" \
   --record "$out/axes.csv" >"$out/axes.out" 2>&1 &
 pids+=($!)
+set +e
+"$bin/tcss-firmware" --transport "$transport" --duration-s "$duration" --out "$out" --run-name "$run" \
+  --ready-file "$out/.ready" &
+fw=$!
+for _ in $(seq 200); do [ -e "$out/.ready" ] && break; sleep 0.05; done
 "$bin/tcss-sim-controller" --transport "$transport" --iface vcan1 --duration-s "$peer_s" \
   --record "$out/controller.csv" >"$out/controller.out" 2>&1 &
 pids+=($!)
-sleep 0.3
-set +e
-"$bin/tcss-firmware" --transport "$transport" --duration-s "$duration" --out "$out" --run-name "$run"
+wait $fw
 rc=$?
 set -e
+rm -f "$out/.ready"
+# The peers stop cleanly on SIGTERM (their records are written then).
+for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
 wait "${pids[@]}" 2>/dev/null || true
 pids=()
 sed 's/^/  /' "$out/controller.out" "$out/axes.out"

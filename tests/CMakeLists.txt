@@ -3,7 +3,6 @@
 include(GoogleTest)
 set(TCSS_TEST_LIBS tcss_sim tcss_firmware tcss_control tcss_drivers tcss_hal)
 
-set(TCSS_TSAN_TESTS spsc_ring_test sim_can_bus_test runtime_test log_writer_test)
 file(GLOB TCSS_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
 foreach(src IN LISTS TCSS_UNIT_TESTS)
   get_filename_component(name ${src} NAME_WE)
@@ -13,13 +12,7 @@ foreach(src IN LISTS TCSS_UNIT_TESTS)
                         GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE TCSS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                              TCSS_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  # Tests of code shared between threads also run under ThreadSanitizer (make tsan).
-  if(name IN_LIST TCSS_TSAN_TESTS)
-    set(labels "unit;tsan")
-  else()
-    set(labels unit)
-  endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endforeach()
 
 file(GLOB TCSS_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*_bench.cpp)

@@ -15,9 +15,10 @@ sensor=it$$-s controller=it$$-c axes=it$$-a
 axes_pid=$!
 "$bin/tcss-firmware" --transport sim --sensor-bus $sensor --controller-bus $controller \
   --axes-bus $axes --duration-s 4 --stale-after-ms 500 --lost-after-ms 1000 --out "$work/fw" \
-  --quiet > "$work/fw.out" 2>&1 &
+  --quiet --ready-file "$work/fw.ready" > "$work/fw.out" 2>&1 &
 fw_pid=$!
-sleep 0.5
+for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
+[ -e "$work/fw.ready" ] || { echo "the firmware did not become ready"; cat "$work/fw.out"; exit 1; }
 "$bin/tcss-sim-controller" --transport sim --iface $controller --duration-s 2.5 \
   --record "$work/ctl.csv" > "$work/ctl.out" 2>&1
 wait $fw_pid || { echo "firmware failed"; cat "$work/fw.out"; exit 1; }

@@ -14,9 +14,10 @@ $B/tcss-sim-axes --transport socketcan --iface vcan2 --duration-s 5 --priority 0
 axes=$!
 $B/tcss-firmware --transport socketcan --duration-s 4.5 --priority 0 --no-mlock --quiet \
   --stale-after-ms 500 --lost-after-ms 1000 --run-name vcan-vm --out /tmp/it/fw \
-  >/tmp/it/fw.out 2>&1 &
+  --ready-file /tmp/it/fw.ready >/tmp/it/fw.out 2>&1 &
 fw=$!
-sleep 0.5
+n=0
+while [ ! -e /tmp/it/fw.ready ] && [ $n -lt 100 ]; do sleep 0.1; n=$((n + 1)); done
 ( sleep 1; cansend vcan1 100##1$(printf '%0128d' 0) ) &
 $B/tcss-sim-controller --transport socketcan --iface vcan1 --duration-s 2.5 --priority 0 \
   --record /tmp/it/ctl.csv >/tmp/it/ctl.out 2>&1
