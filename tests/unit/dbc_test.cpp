@@ -10,6 +10,7 @@
 
 #include "drivers/axes/axes_link.hpp"
 #include "drivers/controller/controller_link.hpp"
+#include "drivers/ir_board/ir_board.hpp"
 #include "drivers/joint_stream/joint_frame.hpp"
 
 namespace {
@@ -52,12 +53,26 @@ std::map<std::uint32_t, DbcFrame> load_dbc(const std::string& path) {
   return frames;
 }
 
-std::vector<FrameSpec> code_frames() {
-  std::vector<FrameSpec> v;
-  for (const auto& f : controller::kFrames)
-    v.push_back(f);
-  for (const auto& f : axes::kFrames)
-    v.push_back(f);
+struct CodeFrame {
+  FrameSpec spec;
+  const SignalSpec* signals;
+  std::size_t signal_count;
+};
+
+std::vector<CodeFrame> code_frames() {
+  std::vector<CodeFrame> v;
+  for (const auto& f : controller::kFrames) {
+    v.push_back({f, kJointFrameSignals, std::size(kJointFrameSignals)});
+  }
+  for (const auto& f : axes::kFrames) {
+    v.push_back({f, kJointFrameSignals, std::size(kJointFrameSignals)});
+  }
+  for (const auto& f : ir_board::kFrames) {
+    const bool status = f.id >= ir_board::kStatusBaseId;
+    v.push_back({f, status ? ir_board::kStatusSignals : ir_board::kReadingSignals,
+                 status ? std::size(ir_board::kStatusSignals)
+                        : std::size(ir_board::kReadingSignals)});
+  }
   return v;
 }
 
@@ -65,7 +80,8 @@ TEST(Dbc, EveryFrameOfTheCodeIsInTheDbcWithTheSameLayout) {
   const auto dbc = load_dbc(std::string(TCSS_SOURCE_DIR) + "/docs/tcss.dbc");
   const auto frames = code_frames();
   EXPECT_EQ(dbc.size(), frames.size()) << "the .dbc and the code list different frame counts";
-  for (const FrameSpec& f : frames) {
+  for (const CodeFrame& cf : frames) {
+    const FrameSpec& f = cf.spec;
     auto it = dbc.find(f.id);
     ASSERT_NE(it, dbc.end()) << f.name << " missing from docs/tcss.dbc";
     const DbcFrame& d = it->second;
@@ -75,8 +91,9 @@ TEST(Dbc, EveryFrameOfTheCodeIsInTheDbcWithTheSameLayout) {
     EXPECT_EQ(d.attrs.at("VFrameFormat"), f.fd ? 2 : 0) << f.name;
     EXPECT_EQ(d.attrs.at("GenMsgCycleTime") * 1000, static_cast<long>(f.period_us)) << f.name;
     EXPECT_EQ(d.attrs.at("TcssDataId"), f.data_id) << f.name;
-    EXPECT_EQ(d.signals.size(), std::size(kJointFrameSignals)) << f.name;
-    for (const SignalSpec& s : kJointFrameSignals) {
+    EXPECT_EQ(d.signals.size(), cf.signal_count) << f.name;
+    for (std::size_t k = 0; k < cf.signal_count; ++k) {
+      const SignalSpec& s = cf.signals[k];
       auto sit = d.signals.find(s.name);
       ASSERT_NE(sit, d.signals.end()) << f.name << "." << s.name;
       EXPECT_EQ(sit->second.start, s.start_bit) << f.name << "." << s.name;
