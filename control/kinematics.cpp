@@ -1,0 +1,268 @@
+// Kinematics of the two 7-DoF arms; conventions in kinematics.hpp and docs/robot-model.md.
+#include "control/kinematics.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace tcss::control {
+
+namespace {
+
+/// Points whose linear-velocity Jacobians the kinematics needs: the origins of the 7 joint
+/// frames (the link tips) and the TCP.
+inline constexpr int kPoints = kJoints + 1;
+
+}  // namespace
+
+Mat3 skew(const Vec3& v) noexcept {
+  Mat3 S;
+  S << 0.0, -v.z(), v.y(),  //
+      v.z(), 0.0, -v.x(),   //
+      -v.y(), v.x(), 0.0;
+  return S;
+}
+
+Vec3 euler_xyz_from_rotation(const Mat3& R) noexcept {
+  // R = Rx(phi) Ry(theta) Rz(psi):
+  //   R(0,2) = s_theta, R(1,2) = -s_phi c_theta, R(2,2) = c_phi c_theta,
+  //   R(0,1) = -c_theta s_psi, R(0,0) = c_theta c_psi.
+  const double c_theta = std::hypot(R(1, 2), R(2, 2));
+  const double theta = std::atan2(R(0, 2), c_theta);
+  double phi = 0.0;
+  double psi = 0.0;
+  if (c_theta > 1e-10) {
+    phi = std::atan2(-R(1, 2), R(2, 2));
+    psi = std::atan2(-R(0, 1), R(0, 0));
+  } else {
+    // Gimbal lock: only phi +- psi is defined; take psi = 0, then R(2,1) = s_phi,
+    // R(1,1) = c_phi.
+    phi = std::atan2(R(2, 1), R(1, 1));
+  }
+  return {phi, theta, psi};
+}
+
+Mat3 rotation_from_euler_xyz(const Vec3& euler_rad) noexcept {
+  return (Eigen::AngleAxisd(euler_rad.x(), Vec3::UnitX()) *
+          Eigen::AngleAxisd(euler_rad.y(), Vec3::UnitY()) *
+          Eigen::AngleAxisd(euler_rad.z(), Vec3::UnitZ()))
+      .toRotationMatrix();
+}
+
+Mat3 euler_xyz_rate_matrix(const Vec3& euler_rad) noexcept {
+  // omega = phi_dot x + theta_dot Rx(phi) y + psi_dot Rx(phi) Ry(theta) z.
+  const double sp = std::sin(euler_rad.x());
+  const double cp = std::cos(euler_rad.x());
+  const double st = std::sin(euler_rad.y());
+  const double ct = std::cos(euler_rad.y());
+  Mat3 T;
+  T << 1.0, 0.0, st,      //
+      0.0, cp, -sp * ct,  //
+      0.0, sp, cp * ct;
+  return T;
+}
+
+bool analytic_task_jacobian(const ArmKinematics& arm, TaskJacobian& J_A) noexcept {
+  const double sp = std::sin(arm.x_task(3));
+  const double cp = std::cos(arm.x_task(3));
+  const double st = std::sin(arm.x_task(4));
+  const double ct = std::cos(arm.x_task(4));
+  if (std::abs(ct) < 1e-6) return false;
+  // Closed-form inverse of euler_xyz_rate_matrix (det = c_theta).
+  Mat3 T_inv;
+  T_inv << ct, sp * st, -cp * st,  //
+      0.0, cp * ct, sp * ct,       //
+      0.0, -sp, cp;
+  T_inv /= ct;
+  J_A = arm.J_task;
+  J_A.middleRows<3>(3).noalias() = T_inv * arm.J_task.middleRows<3>(3);
+  return true;
+}
+
+Vec3 orientation_error(const Mat3& R_ref, const Mat3& R) noexcept {
+  const Eigen::AngleAxisd aa(R_ref * R.transpose());
+  return aa.angle() * aa.axis();
+}
+
+SwivelAngle swivel_angle(const Vec3& r_shoulder_m, const Vec3& r_elbow_m, const Vec3& r_wrist_m,
+                         const Vec3& z_axis) noexcept {
+  // eq. (2.1): e = E - O, w = (W - O)/|W - O|, p = (I - w w^T) e,
+  // sw = atan2(w . (z x p), -z . p) + pi/2.
+  SwivelAngle out;
+  const Vec3 e = r_elbow_m - r_shoulder_m;
+  const Vec3 d = r_wrist_m - r_shoulder_m;
+  const double d_norm = d.norm();
+  if (!(d_norm > 1e-12)) {
+    out.sw_rad = std::numbers::pi / 2.0;
+    out.degenerate = true;
+    return out;
+  }
+  const Vec3 w = d / d_norm;
+  const Vec3 p = e - w.dot(e) * w;
+  const double a = w.dot(z_axis.cross(p));
+  const double b = -z_axis.dot(p);
+  out.radius_m = std::hypot(a, b);
+  out.degenerate = out.radius_m < kSwivelDegenerateRadius_m;
+  out.sw_rad = std::atan2(a, b) + std::numbers::pi / 2.0;
+  return out;
+}
+
+SwivelAngle swivel_jacobian(const Vec3& r_shoulder_m, const Vec3& r_elbow_m, const Vec3& r_wrist_m,
+                            const Vec3& z_axis, const PointJacobian& J_shoulder,
+                            const PointJacobian& J_elbow, const PointJacobian& J_wrist,
+                            JointRow& row) noexcept {
+  // With p = e - (w.e) w the atan2 arguments of eq. (2.1) simplify to
+  //   a = w . (z x p) = e . (w x z),   b = -z . p = -z . e + (w . e)(w . z),
+  // and sw = atan2(a, b) + pi/2 gives d(sw) = (b da - a db) / (a^2 + b^2), where
+  //   da = (w x z) . de + (z x e) . dw,
+  //   db = -z . de + (w . z)(e . dw + w . de) + (w . e)(z . dw),
+  //   de = (J_E - J_O) qdot,  dw = (I - w w^T)(J_W - J_O) qdot / |W - O|.
+  const SwivelAngle out = swivel_angle(r_shoulder_m, r_elbow_m, r_wrist_m, z_axis);
+  if (out.degenerate) {
+    row.setZero();
+    return out;
+  }
+  const Vec3 e = r_elbow_m - r_shoulder_m;
+  const Vec3 d = r_wrist_m - r_shoulder_m;
+  const double d_norm = d.norm();
+  const Vec3 w = d / d_norm;
+  const double a = e.dot(w.cross(z_axis));
+  const double b = -z_axis.dot(e) + w.dot(e) * w.dot(z_axis);
+
+  const PointJacobian J_e = J_elbow - J_shoulder;
+  PointJacobian J_w;
+  J_w.noalias() = ((Mat3::Identity() - w * w.transpose()) / d_norm) * (J_wrist - J_shoulder);
+
+  const Vec3 wxz = w.cross(z_axis);
+  const Vec3 zxe = z_axis.cross(e);
+  const double wz = w.dot(z_axis);
+  const double we = w.dot(e);
+  JointRow da;
+  da.noalias() = wxz.transpose() * J_e;
+  da.noalias() += zxe.transpose() * J_w;
+  const Vec3 db_e = -z_axis + wz * w;      // coefficient of de
+  const Vec3 db_w = wz * e + we * z_axis;  // coefficient of dw
+  JointRow db;
+  db.noalias() = db_e.transpose() * J_e;
+  db.noalias() += db_w.transpose() * J_w;
+  row = (b * da - a * db) / (a * a + b * b);
+  return out;
+}
+
+KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_rad,
+                                        const JointVec& qdot_radps, ArmKinematics& out) noexcept {
+  if (!q_rad.allFinite() || !qdot_radps.allFinite()) return KinematicsStatus::kNonFiniteInput;
+
+  // Forward kinematics: joint i frame = parent * T_parent_joint(i) * Rot(axis_i, q_i).
+  std::array<Vec3, kPoints> r_m;      // joint frame origins, then the TCP
+  std::array<Vec3, kJoints> z_world;  // joint axes in the world frame
+  Mat3 R = arm.T_world_base.linear();
+  Vec3 t = arm.T_world_base.translation();
+  for (int i = 0; i < kJoints; ++i) {
+    const JointModel& j = arm.joints[static_cast<std::size_t>(i)];
+    t += R * j.T_parent_joint.translation();
+    R = R * j.T_parent_joint.linear();
+    r_m[static_cast<std::size_t>(i)] = t;
+    z_world[static_cast<std::size_t>(i)] = R * j.axis;
+    R = R * Eigen::AngleAxisd(q_rad(i), j.axis).toRotationMatrix();
+  }
+  const Vec3 r_tcp = t + R * arm.T_last_tcp.translation();
+  const Mat3 R_tcp = R * arm.T_last_tcp.linear();
+  r_m[kJoints] = r_tcp;
+
+  // Linear-velocity Jacobian of point k: column j = z_j x (r_k - r_j) for the joints before
+  // it (j < k), zero for the others (joint k passes through its own origin).
+  std::array<PointJacobian, kPoints> J_points;
+  for (int k = 0; k < kPoints; ++k) {
+    PointJacobian& J = J_points[static_cast<std::size_t>(k)];
+    const Vec3& r_k = r_m[static_cast<std::size_t>(k)];
+    for (int j = 0; j < kJoints; ++j) {
+      if (j < k) {
+        J.col(j) =
+            z_world[static_cast<std::size_t>(j)].cross(r_k - r_m[static_cast<std::size_t>(j)]);
+      } else {
+        J.col(j).setZero();
+      }
+    }
+  }
+
+  // Link segments: link i from joint i's origin to joint i+1's origin (link 7 to the TCP), the
+  // tips of eq. (3.4) with the velocities v = J qdot and the Jacobians of eq. (3.9).
+  for (int i = 0; i < kLinks; ++i) {
+    LinkSegment& link = out.links[static_cast<std::size_t>(i)];
+    link.r_start_m = r_m[static_cast<std::size_t>(i)];
+    link.r_end_m = r_m[static_cast<std::size_t>(i + 1)];
+    link.J_start = J_points[static_cast<std::size_t>(i)];
+    link.J_end = J_points[static_cast<std::size_t>(i + 1)];
+    link.v_start_mps.noalias() = link.J_start * qdot_radps;
+    link.v_end_mps.noalias() = link.J_end * qdot_radps;
+    link.radius_m = arm.link_radius_m[static_cast<std::size_t>(i)];
+  }
+
+  out.T_world_tcp.linear() = R_tcp;
+  out.T_world_tcp.translation() = r_tcp;
+
+  // Geometric TCP Jacobian: linear rows z_j x (r_tcp - r_j), angular rows z_j.
+  out.J_tcp.topRows<3>() = J_points[kJoints];
+  for (int j = 0; j < kJoints; ++j)
+    out.J_tcp.block<3, 1>(3, j) = z_world[static_cast<std::size_t>(j)];
+
+  // Swivel angle, eq. (2.1), from the origins of the configured shoulder, elbow and wrist
+  // joints; z is the arm base's z axis.
+  const auto s = static_cast<std::size_t>(arm.swivel.shoulder);
+  const auto e = static_cast<std::size_t>(arm.swivel.elbow);
+  const auto w = static_cast<std::size_t>(arm.swivel.wrist);
+  out.r_shoulder_m = r_m[s];
+  out.r_elbow_m = r_m[e];
+  out.r_wrist_m = r_m[w];
+  const Vec3 z_base = arm.T_world_base.linear().col(2);
+  JointRow sw_row;
+  const SwivelAngle sw = swivel_jacobian(r_m[s], r_m[e], r_m[w], z_base, J_points[s], J_points[e],
+                                         J_points[w], sw_row);
+
+  // Task coordinates and Jacobian over v = [vx vy vz wx wy wz sw] (eq. 5.24).
+  out.x_task.head<3>() = r_tcp;
+  out.x_task.segment<3>(3) = euler_xyz_from_rotation(R_tcp);
+  out.x_task(6) = sw.sw_rad;
+  out.J_task.topRows<kTcpDim>() = out.J_tcp;
+  out.J_task.row(6) = sw_row;
+
+  return sw.degenerate ? KinematicsStatus::kSwivelDegenerate : KinematicsStatus::kOk;
+}
+
+std::array<KinematicsStatus, kArms> compute_robot_kinematics(
+    const RobotModel& model, const std::array<JointVec, kArms>& q_rad,
+    const std::array<JointVec, kArms>& qdot_radps, std::array<ArmKinematics, kArms>& out) noexcept {
+  std::array<KinematicsStatus, kArms> status{};
+  for (std::size_t a = 0; a < static_cast<std::size_t>(kArms); ++a) {
+    status[a] = compute_arm_kinematics(model.arms[a], q_rad[a], qdot_radps[a], out[a]);
+  }
+  return status;
+}
+
+Eigen::Isometry3d relative_pose(const ArmKinematics& left, const ArmKinematics& right) noexcept {
+  const Mat3 R_L_T = left.T_world_tcp.linear().transpose();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = R_L_T * right.T_world_tcp.linear();
+  T.translation() = R_L_T * (right.T_world_tcp.translation() - left.T_world_tcp.translation());
+  return T;
+}
+
+void relative_jacobian(const ArmKinematics& left, const ArmKinematics& right,
+                       RelativeJacobian& J_rel) noexcept {
+  // eq. (6.7): d/dt p_rel = R_L^T (v_R - v_L) + S(p_rel) R_L^T omega_L,
+  //            omega_rel  = R_L^T (omega_R - omega_L).
+  const Mat3 R_L_T = left.T_world_tcp.linear().transpose();
+  const Vec3 p_rel = R_L_T * (right.T_world_tcp.translation() - left.T_world_tcp.translation());
+  const Mat3 S_R_L_T = skew(p_rel) * R_L_T;
+  const auto Jv_L = left.J_tcp.topRows<3>();
+  const auto Jw_L = left.J_tcp.bottomRows<3>();
+  const auto Jv_R = right.J_tcp.topRows<3>();
+  const auto Jw_R = right.J_tcp.bottomRows<3>();
+  J_rel.block<3, kJoints>(0, 0).noalias() = -R_L_T * Jv_L;
+  J_rel.block<3, kJoints>(0, 0).noalias() += S_R_L_T * Jw_L;
+  J_rel.block<3, kJoints>(0, kJoints).noalias() = R_L_T * Jv_R;
+  J_rel.block<3, kJoints>(3, 0).noalias() = -R_L_T * Jw_L;
+  J_rel.block<3, kJoints>(3, kJoints).noalias() = R_L_T * Jw_R;
+}
+
+}  // namespace tcss::control
