@@ -12,6 +12,21 @@ namespace {
 /// frames (the link tips) and the TCP.
 inline constexpr int kPoints = kJoints + 1;
 
+/// R <- R * Rot(axis, angle). Axes along +-z (all joints of the usual URDF models) take the
+/// short path: only the first two columns change.
+inline void rotate_about_axis(Mat3& R, const Vec3& axis, double angle_rad) noexcept {
+  if (axis.x() == 0.0 && axis.y() == 0.0) {
+    const double s = std::sin(axis.z() * angle_rad);
+    const double c = std::cos(axis.z() * angle_rad);
+    const Vec3 x = R.col(0);
+    const Vec3 y = R.col(1);
+    R.col(0) = c * x + s * y;
+    R.col(1) = c * y - s * x;
+  } else {
+    R = R * Eigen::AngleAxisd(angle_rad, axis).toRotationMatrix();
+  }
+}
+
 }  // namespace
 
 Mat3 skew(const Vec3& v) noexcept {
@@ -26,7 +41,7 @@ Vec3 euler_xyz_from_rotation(const Mat3& R) noexcept {
   // R = Rx(phi) Ry(theta) Rz(psi):
   //   R(0,2) = s_theta, R(1,2) = -s_phi c_theta, R(2,2) = c_phi c_theta,
   //   R(0,1) = -c_theta s_psi, R(0,0) = c_theta c_psi.
-  const double c_theta = std::hypot(R(1, 2), R(2, 2));
+  const double c_theta = std::sqrt(R(1, 2) * R(1, 2) + R(2, 2) * R(2, 2));
   const double theta = std::atan2(R(0, 2), c_theta);
   double phi = 0.0;
   double psi = 0.0;
@@ -100,7 +115,7 @@ SwivelAngle swivel_angle(const Vec3& r_shoulder_m, const Vec3& r_elbow_m, const 
   const Vec3 p = e - w.dot(e) * w;
   const double a = w.dot(z_axis.cross(p));
   const double b = -z_axis.dot(p);
-  out.radius_m = std::hypot(a, b);
+  out.radius_m = std::sqrt(a * a + b * b);
   out.degenerate = out.radius_m < kSwivelDegenerateRadius_m;
   out.sw_rad = std::atan2(a, b) + std::numbers::pi / 2.0;
   return out;
@@ -163,7 +178,7 @@ KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_r
     R = R * j.T_parent_joint.linear();
     r_m[static_cast<std::size_t>(i)] = t;
     z_world[static_cast<std::size_t>(i)] = R * j.axis;
-    R = R * Eigen::AngleAxisd(q_rad(i), j.axis).toRotationMatrix();
+    rotate_about_axis(R, j.axis, q_rad(i));
   }
   const Vec3 r_tcp = t + R * arm.T_last_tcp.translation();
   const Mat3 R_tcp = R * arm.T_last_tcp.linear();
@@ -185,17 +200,34 @@ KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_r
     }
   }
 
+  // Point velocities v_k = J_k qdot = sum_{j<k} qdot_j z_j x (r_k - r_j)
+  //                                 = omega_k x r_k - m_k,
+  // with the running sums omega_k = sum_{j<k} qdot_j z_j and m_k = sum_{j<k} qdot_j z_j x r_j.
+  std::array<Vec3, kPoints> v_mps;
+  Vec3 omega = Vec3::Zero();
+  Vec3 moment = Vec3::Zero();
+  for (int k = 0; k < kPoints; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    v_mps[uk] = omega.cross(r_m[uk]) - moment;
+    if (k < kJoints) {
+      const Vec3 w_k = qdot_radps(k) * z_world[uk];
+      omega += w_k;
+      moment += w_k.cross(r_m[uk]);
+    }
+  }
+
   // Link segments: link i from joint i's origin to joint i+1's origin (link 7 to the TCP), the
-  // tips of eq. (3.4) with the velocities v = J qdot and the Jacobians of eq. (3.9).
+  // tips of eq. (3.4) with their velocities and the Jacobians of eq. (3.9).
   for (int i = 0; i < kLinks; ++i) {
-    LinkSegment& link = out.links[static_cast<std::size_t>(i)];
-    link.r_start_m = r_m[static_cast<std::size_t>(i)];
-    link.r_end_m = r_m[static_cast<std::size_t>(i + 1)];
-    link.J_start = J_points[static_cast<std::size_t>(i)];
-    link.J_end = J_points[static_cast<std::size_t>(i + 1)];
-    link.v_start_mps.noalias() = link.J_start * qdot_radps;
-    link.v_end_mps.noalias() = link.J_end * qdot_radps;
-    link.radius_m = arm.link_radius_m[static_cast<std::size_t>(i)];
+    const auto ui = static_cast<std::size_t>(i);
+    LinkSegment& link = out.links[ui];
+    link.r_start_m = r_m[ui];
+    link.r_end_m = r_m[ui + 1];
+    link.J_start = J_points[ui];
+    link.J_end = J_points[ui + 1];
+    link.v_start_mps = v_mps[ui];
+    link.v_end_mps = v_mps[ui + 1];
+    link.radius_m = arm.link_radius_m[ui];
   }
 
   out.T_world_tcp.linear() = R_tcp;
