@@ -261,6 +261,36 @@ KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_r
   return sw.degenerate ? KinematicsStatus::kSwivelDegenerate : KinematicsStatus::kOk;
 }
 
+KinematicsStatus compute_link_frames(const ArmModel& arm, const JointVec& q_rad,
+                                     std::array<Eigen::Isometry3d, kLinks>& T_world_link) noexcept {
+  if (!q_rad.allFinite()) return KinematicsStatus::kNonFiniteInput;
+  Mat3 R = arm.T_world_base.linear();
+  Vec3 t = arm.T_world_base.translation();
+  for (int i = 0; i < kJoints; ++i) {
+    const JointModel& j = arm.joints[static_cast<std::size_t>(i)];
+    t += R * j.T_parent_joint.translation();
+    R = R * j.T_parent_joint.linear();
+    rotate_about_axis(R, j.axis, q_rad(i));
+    Eigen::Isometry3d& T = T_world_link[static_cast<std::size_t>(i)];
+    T.linear() = R;
+    T.translation() = t;
+    T.makeAffine();
+  }
+  return KinematicsStatus::kOk;
+}
+
+void point_jacobian(const ArmKinematics& k, int link, const Vec3& r_world_m,
+                    PointJacobian& J) noexcept {
+  for (int j = 0; j < kJoints; ++j) {
+    if (j <= link) {
+      const Vec3 z_j = k.J_tcp.block<3, 1>(3, j);
+      J.col(j) = z_j.cross(r_world_m - k.links[static_cast<std::size_t>(j)].r_start_m);
+    } else {
+      J.col(j).setZero();
+    }
+  }
+}
+
 std::array<KinematicsStatus, kArms> compute_robot_kinematics(
     const RobotModel& model, const std::array<JointVec, kArms>& q_rad,
     const std::array<JointVec, kArms>& qdot_radps, std::array<ArmKinematics, kArms>& out) noexcept {

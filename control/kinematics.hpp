@@ -59,6 +59,21 @@ inline constexpr double kSwivelDegenerateRadius_m = 1e-6;
     const RobotModel& model, const std::array<JointVec, kArms>& q_rad,
     const std::array<JointVec, kArms>& qdot_radps, std::array<ArmKinematics, kArms>& out) noexcept;
 
+/// World frames of the 7 links: link i's frame is joint i's frame after its rotation q_i (the
+/// URDF child link frame). For placing points fixed to a link (sensor spots, eq. 5.22).
+/// @rt_safe
+[[nodiscard]] KinematicsStatus compute_link_frames(
+    const ArmModel& arm, const JointVec& q_rad,
+    std::array<Eigen::Isometry3d, kLinks>& T_world_link) noexcept;
+
+/// Linear-velocity Jacobian of a point rigidly attached to link `link` (0-based), at r_world_m
+/// now: column j = z_j x (r - r_j) for j <= link, zero after. Uses the joint axes and origins
+/// held in `k` (J_tcp's angular rows and the link start tips). For a point on the segment,
+/// r = (1 - s) r_start + s r_end, this equals (1 - s) J_start + s J_end.
+/// @rt_safe
+void point_jacobian(const ArmKinematics& k, int link, const Vec3& r_world_m,
+                    PointJacobian& J) noexcept;
+
 /// Swivel angle of eq. (2.1) from shoulder O, elbow E, wrist W and the base z axis.
 struct SwivelAngle {
   double sw_rad = 0.0;    ///< in (-pi/2, 3pi/2]

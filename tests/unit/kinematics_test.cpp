@@ -144,6 +144,49 @@ TEST_F(Kinematics, GivenRandomConfigsWhenDifferencedThenLinkTipJacobiansAndVeloc
   }
 }
 
+TEST_F(Kinematics, GivenPointFixedToALinkWhenDifferencedThenPointJacobianMatches) {
+  for (int a = 0; a < kArms; ++a) {
+    const ArmModel& arm = model_.arms[static_cast<std::size_t>(a)];
+    for (int n = 0; n < 20; ++n) {
+      const std::uint32_t seed = kBaseSeed + 210000u + static_cast<std::uint32_t>(1000 * a + n);
+      SCOPED_TRACE("arm " + arm.name + " seed " + std::to_string(seed));
+      std::mt19937 rng(seed);
+      const JointVec q = random_q(arm, rng);
+      std::uniform_real_distribution<double> u(-0.1, 0.1);
+      const ArmKinematics k = fk(arm, q);
+      std::array<Eigen::Isometry3d, kLinks> T;
+      ASSERT_EQ(compute_link_frames(arm, q, T), KinematicsStatus::kOk);
+      for (int i = 0; i < kLinks; ++i) {
+        // Link frames sit on the link start tips.
+        EXPECT_TRUE(T[static_cast<std::size_t>(i)].translation().isApprox(
+            k.links[static_cast<std::size_t>(i)].r_start_m, 1e-12));
+        const Vec3 p_link(u(rng), u(rng), u(rng));  // a point fixed in link i's frame
+        PointJacobian J;
+        point_jacobian(k, i, T[static_cast<std::size_t>(i)] * p_link, J);
+        for (int j = 0; j < kJoints; ++j) {
+          JointVec qp = q;
+          JointVec qm = q;
+          qp(j) += kH;
+          qm(j) -= kH;
+          std::array<Eigen::Isometry3d, kLinks> Tp;
+          std::array<Eigen::Isometry3d, kLinks> Tm;
+          ASSERT_EQ(compute_link_frames(arm, qp, Tp), KinematicsStatus::kOk);
+          ASSERT_EQ(compute_link_frames(arm, qm, Tm), KinematicsStatus::kOk);
+          const Vec3 d = (Tp[static_cast<std::size_t>(i)] * p_link -
+                          Tm[static_cast<std::size_t>(i)] * p_link) /
+                         (2 * kH);
+          EXPECT_LT((J.col(j) - d).norm(), kJacobianTol) << "link " << i << " col " << j;
+        }
+        // On the segment the point Jacobian interpolates the tip Jacobians.
+        const auto& l = k.links[static_cast<std::size_t>(i)];
+        point_jacobian(k, i, 0.7 * l.r_start_m + 0.3 * l.r_end_m, J);
+        EXPECT_TRUE(J.isApprox(0.7 * l.J_start + 0.3 * l.J_end, 1e-9) ||
+                    (J - (0.7 * l.J_start + 0.3 * l.J_end)).norm() < 1e-12);
+      }
+    }
+  }
+}
+
 TEST_F(Kinematics, GivenAnyConfigWhenComputedThenLinksFormAChainEndingAtTheTcp) {
   std::mt19937 rng(kBaseSeed + 7u);
   for (int a = 0; a < kArms; ++a) {
