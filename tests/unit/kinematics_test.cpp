@@ -305,19 +305,32 @@ TEST_F(Kinematics, GivenBothArmsWhenComputedThenSameAsOneByOneAndNoHeapUsed) {
   TaskJacobian J_A;
   std::array<KinematicsStatus, kArms> status{};
   bool analytic_ok = false;
+  bool frames_ok = true;
   {
     // WHEN the per-cycle functions run under the allocation counter
     const test::AllocCounter counter;
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+    Eigen::internal::set_is_malloc_allowed(false);  // Eigen asserts if it allocates (debug)
+#endif
     for (int rep = 0; rep < 100; ++rep) {
       status = compute_robot_kinematics(model_, q, qdot, out);
       relative_jacobian(out[0], out[1], J_rel);
       analytic_ok = analytic_task_jacobian(out[0], J_A);
+      std::array<Eigen::Isometry3d, kLinks> T;
+      frames_ok =
+          frames_ok && compute_link_frames(model_.arms[1], q[1], T) == KinematicsStatus::kOk;
+      PointJacobian J_p;
+      point_jacobian(out[1], 3, T[3] * Vec3(0.01, 0.02, 0.03), J_p);
     }
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+    Eigen::internal::set_is_malloc_allowed(true);
+#endif
     // THEN nothing touched the heap
     EXPECT_EQ(counter.allocations(), 0);
     EXPECT_EQ(counter.frees(), 0);
   }
   EXPECT_TRUE(analytic_ok || std::cos(out[0].x_task(4)) < 1e-6);
+  EXPECT_TRUE(frames_ok);
   for (int a = 0; a < kArms; ++a) {
     EXPECT_NE(status[static_cast<std::size_t>(a)], KinematicsStatus::kNonFiniteInput);
     const ArmKinematics one = fk(model_.arms[static_cast<std::size_t>(a)],
