@@ -116,7 +116,7 @@ SwivelAngle swivel_angle(const Vec3& r_shoulder_m, const Vec3& r_elbow_m, const 
   const double a = w.dot(z_axis.cross(p));
   const double b = -z_axis.dot(p);
   out.radius_m = std::sqrt(a * a + b * b);
-  out.degenerate = out.radius_m < kSwivelDegenerateRadius_m;
+  out.degenerate = out.radius_m < kSwivelDegenerateRadiusMetres;
   out.sw_rad = std::atan2(a, b) + std::numbers::pi / 2.0;
   return out;
 }

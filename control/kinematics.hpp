@@ -44,7 +44,7 @@ enum class KinematicsStatus : std::uint8_t {
 
 /// Below this "radius" (sqrt(a^2 + b^2) of eq. 2.1's atan2 arguments, in metres) the swivel
 /// angle counts as degenerate.
-inline constexpr double kSwivelDegenerateRadius_m = 1e-6;
+inline constexpr double kSwivelDegenerateRadiusMetres = 1e-6;
 
 /// Forward kinematics, link segments, tip velocities, all Jacobians of one arm (world frame).
 /// On kNonFiniteInput `out` is left unchanged.

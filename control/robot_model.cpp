@@ -35,8 +35,8 @@ std::string ModelLoadResult::message() const {
 namespace {
 
 constexpr double kAxisUnitTolerance = 1e-4;  ///< | |axis| - 1 | accepted (then normalised)
-constexpr double kMaxOffset_m = 5.0;         ///< larger offsets are almost surely millimetres
-constexpr double kMaxRadius_m = 0.5;
+constexpr double kMaxOffsetMetres = 5.0;     ///< larger offsets are almost surely millimetres
+constexpr double kMaxRadiusMetres = 0.5;
 
 /// Internal: carries the location and sentence of the first error to the entry point.
 struct Failure {
@@ -78,6 +78,14 @@ const toml::node& require(const toml::table& table, const char* key, const std::
   if (node == nullptr) {
     fail(table.source(), what + " has no '" + key + "'; add " + key + " = " + hint);
   }
+  return *node;
+}
+
+/// Like require(), for keys written as table headers: "add <hint>".
+const toml::node& require_section(const toml::table& table, const char* key,
+                                  const std::string& what, const char* hint) {
+  const toml::node* node = table.get(key);
+  if (node == nullptr) fail(table.source(), what + " has no '" + key + "'; add " + hint);
   return *node;
 }
 
@@ -124,9 +132,9 @@ Eigen::Isometry3d pose(const toml::node& node, const std::string& what) {
   check_keys(t, {"xyz_m", "rpy_rad"}, what);
   const toml::node& xyz_node = require(t, "xyz_m", what, "[x, y, z] (metres)");
   const Vec3 xyz = vec3(xyz_node, what + " xyz_m");
-  if (xyz.cwiseAbs().maxCoeff() > kMaxOffset_m) {
+  if (xyz.cwiseAbs().maxCoeff() > kMaxOffsetMetres) {
     fail(xyz_node.source(), what + " xyz_m has an offset above " +
-                                std::to_string(static_cast<int>(kMaxOffset_m)) +
+                                std::to_string(static_cast<int>(kMaxOffsetMetres)) +
                                 " m; offsets are in metres, not millimetres");
   }
   const Vec3 rpy =
@@ -190,7 +198,7 @@ JointModel parse_joint(const toml::table& t, const std::string& what, double& ra
   const toml::node& r_node = require(t, "link_radius_m", what, "<metres, >= 0>");
   radius_m = finite_number(r_node, what + " 'link_radius_m'");
   if (radius_m < 0.0) fail(r_node.source(), what + " link_radius_m must not be negative");
-  if (radius_m > kMaxRadius_m) {
+  if (radius_m > kMaxRadiusMetres) {
     fail(r_node.source(), what + " link_radius_m is above 0.5 m; radii are in metres");
   }
   return j;
@@ -229,7 +237,7 @@ void parse_arm(const toml::table& t, const std::string& what, ArmModel& arm) {
           "arm '" + arm.name + "' swivel"),
       "arm '" + arm.name + "' swivel");
 
-  const toml::node& joints_node = require(t, "joint", what, "[[arm.joint]] tables (7 of them)");
+  const toml::node& joints_node = require_section(t, "joint", what, "seven [[arm.joint]] tables");
   const toml::array* joints = joints_node.as_array();
   if (joints == nullptr || !joints->is_array_of_tables()) {
     fail(joints_node.source(), what + " 'joint' must be [[arm.joint]] tables");
@@ -255,19 +263,21 @@ void parse_arm(const toml::table& t, const std::string& what, ArmModel& arm) {
 
 void parse_root(const toml::table& root, RobotModel& model) {
   check_keys(root, {"robot", "arm"}, "the top level");
-  const toml::node& robot_node = require(root, "robot", "the file", "a [robot] table");
+  const toml::node& robot_node =
+      require_section(root, "robot", "the file", "a [robot] table with name = \"...\"");
   const toml::table& robot = table_of(robot_node, "[robot]");
   check_keys(robot, {"name"}, "[robot]");
   model.name = string_key(robot, "name", "[robot]", "\"model name\"");
 
-  const toml::node& arms_node = require(root, "arm", "the file", "two [[arm]] tables");
+  const toml::node& arms_node =
+      require_section(root, "arm", "the file", "two [[arm]] tables, \"left\" and \"right\"");
   const toml::array* arms = arms_node.as_array();
   if (arms == nullptr || !arms->is_array_of_tables()) {
     fail(arms_node.source(), "'arm' must be [[arm]] tables");
   }
   if (arms->size() != static_cast<std::size_t>(kArms)) {
     fail(arms_node.source(), "the file has " + std::to_string(arms->size()) +
-                                 " [[arm]] tables; a tcss robot has exactly two, named "
+                                 " [[arm]] table(s); a tcss robot has exactly two, named "
                                  "\"left\" and \"right\"");
   }
   std::array<bool, kArms> seen{};
