@@ -362,6 +362,55 @@ TEST_F(Kinematics, GivenNonFiniteJointValuesWhenComputedThenRejectedAndOutputUnt
   EXPECT_EQ(k.x_task, TaskVec::Constant(42.0));
 }
 
+// The default file against the URDF chain it was taken from (yumi_description yumi.urdf),
+// composed independently with 4x4 matrices: guards the transcription of the numbers.
+TEST_F(Kinematics, GivenDefaultModelWhenComparedWithTheUrdfChainThenSamePose) {
+  const auto H = [](const Vec3& xyz, const Vec3& rpy) {
+    Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+    M.topLeftCorner<3, 3>() =
+        (Eigen::AngleAxisd(rpy.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(rpy.y(), Vec3::UnitY()) *
+         Eigen::AngleAxisd(rpy.x(), Vec3::UnitX()))
+            .toRotationMatrix();
+    M.topRightCorner<3, 1>() = xyz;
+    return M;
+  };
+  const double p2 = 1.57079632679;
+  // URDF order of the chain: joint_1, joint_2, joint_7, joint_3, joint_4, joint_5, joint_6.
+  const std::array<std::pair<Vec3, Vec3>, 6> common{{
+      {Vec3(0.03, 0.0, 0.1), Vec3(p2, 0.0, 0.0)},
+      {Vec3(-0.03, 0.17283, 0.0), Vec3(-p2, 0.0, 0.0)},
+      {Vec3(-0.04188, 0.0, 0.07873), Vec3(p2, -p2, 0.0)},
+      {Vec3(0.0405, 0.16461, 0.0), Vec3(-p2, 0.0, 0.0)},
+      {Vec3(-0.027, 0.0, 0.10039), Vec3(p2, 0.0, 0.0)},
+      {Vec3(0.027, 0.029, 0.0), Vec3(-p2, 0.0, 0.0)},
+  }};
+  const std::array<std::pair<Vec3, Vec3>, kArms> joint_1{{
+      {Vec3(0.05355, 0.0725, 0.41492), Vec3(0.9781, -0.5716, 2.3180)},     // left
+      {Vec3(0.05355, -0.0725, 0.41492), Vec3(-0.9795, -0.5682, -2.3155)},  // right
+  }};
+  std::mt19937 rng(kBaseSeed + 19u);
+  for (int a = 0; a < kArms; ++a) {
+    const ArmModel& arm = model_.arms[static_cast<std::size_t>(a)];
+    for (int n = 0; n < 20; ++n) {
+      SCOPED_TRACE("arm " + arm.name + " seed " + std::to_string(kBaseSeed + 19u) + " sample " +
+                   std::to_string(n));
+      const JointVec q = random_q(arm, rng);
+      Eigen::Matrix4d M = H(joint_1[static_cast<std::size_t>(a)].first,
+                            joint_1[static_cast<std::size_t>(a)].second);
+      M = M * H(Vec3::Zero(), Vec3(0.0, 0.0, q(0)));
+      for (int i = 1; i < kJoints; ++i) {
+        const auto& [xyz, rpy] = common[static_cast<std::size_t>(i - 1)];
+        M = M * H(xyz, rpy) * H(Vec3::Zero(), Vec3(0.0, 0.0, q(i)));
+      }
+      // Gripper base on the flange (7 mm, turned by pi), finger roots 83.7 mm further out.
+      M = M * H(Vec3(0.0, 0.0, 0.007), Vec3(0.0, 0.0, kPi)) *
+          H(Vec3(0.0, 0.0, 0.0837), Vec3::Zero());
+      const ArmKinematics k = fk(arm, q);
+      EXPECT_LT((k.T_world_tcp.matrix() - M).cwiseAbs().maxCoeff(), 1e-9);
+    }
+  }
+}
+
 // A planar chain with a closed form: every joint turns about z, origins 0.1 m apart along x.
 TEST(KinematicsPlanar, GivenPlanarChainWhenComputedThenClosedFormPoseAndJacobian) {
   ArmModel arm;
