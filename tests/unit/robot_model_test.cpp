@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 #include <string>
 
@@ -37,9 +38,9 @@ TEST(RobotModel, GivenDefaultYumiFileWhenLoadedThenItHoldsTheUrdfNumbers) {
   // Chain position 3 is ABB's axis 7.
   EXPECT_EQ(left.joints[2].name, "yumi_joint_7_l");
   EXPECT_EQ(right.joints[3].name, "yumi_joint_3_r");
-  EXPECT_NEAR(left.joints[1].limits.q_min_rad, -143.5 * M_PI / 180.0, 1e-9);
-  EXPECT_NEAR(left.joints[1].limits.q_max_rad, 43.5 * M_PI / 180.0, 1e-9);
-  EXPECT_NEAR(left.joints[4].limits.qdot_max_radps, 400.0 * M_PI / 180.0, 1e-9);
+  EXPECT_NEAR(left.joints[1].limits.q_min_rad, -143.5 * std::numbers::pi / 180.0, 1e-9);
+  EXPECT_NEAR(left.joints[1].limits.q_max_rad, 43.5 * std::numbers::pi / 180.0, 1e-9);
+  EXPECT_NEAR(left.joints[4].limits.qdot_max_radps, 400.0 * std::numbers::pi / 180.0, 1e-9);
   EXPECT_EQ(left.swivel.shoulder, 1);
   EXPECT_EQ(left.swivel.elbow, 3);
   EXPECT_EQ(left.swivel.wrist, 5);
@@ -57,10 +58,10 @@ TEST(RobotModel, GivenDefaultYumiFileWhenLoadedThenItHoldsTheUrdfNumbers) {
 
 TEST(RobotModel, GivenUrdfRpyWhenConvertedThenYawPitchRollAboutFixedAxes) {
   // rpy = [0, 0, pi/2]: x goes to y.
-  const Mat3 R = rotation_from_rpy(Vec3(0.0, 0.0, M_PI / 2));
+  const Mat3 R = rotation_from_rpy(Vec3(0.0, 0.0, std::numbers::pi / 2));
   EXPECT_TRUE((R * Vec3::UnitX()).isApprox(Vec3::UnitY(), 1e-12));
   // Order: roll first (about fixed x), then pitch about fixed y: R = Ry(p) Rx(r).
-  const Mat3 R2 = rotation_from_rpy(Vec3(M_PI / 2, M_PI / 2, 0.0));
+  const Mat3 R2 = rotation_from_rpy(Vec3(std::numbers::pi / 2, std::numbers::pi / 2, 0.0));
   // Rx(pi/2) takes y to z, then Ry(pi/2) takes z to x.
   EXPECT_TRUE((R2 * Vec3::UnitY()).isApprox(Vec3::UnitX(), 1e-12));
 }
