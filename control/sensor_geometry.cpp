@@ -5,7 +5,9 @@
 namespace tcss::control {
 namespace {
 
-bool positive(double x) noexcept { return std::isfinite(x) && x > 0.0; }
+bool positive(double x) noexcept {
+  return std::isfinite(x) && x > 0.0;
+}
 
 std::int32_t round_up(double x) noexcept {
   const double r = std::round(x);
@@ -17,8 +19,8 @@ std::int32_t round_up(double x) noexcept {
 
 SizingStatus size_sensor_shell(const SizingInput& in, SizingResult& out) noexcept {
   if (!positive(in.w_obj_m) || !positive(in.l_obj_m) || !positive(in.d_s_m) ||
-      !positive(in.l_s_m) || !positive(in.n_pC) || !positive(in.n_pL) ||
-      !std::isfinite(in.d_o_m) || in.d_o_m < 0.0) {
+      !positive(in.l_s_m) || !positive(in.n_pC) || !positive(in.n_pL) || !std::isfinite(in.d_o_m) ||
+      in.d_o_m < 0.0) {
     return SizingStatus::kInvalidInput;
   }
   constexpr double kPi = 3.14159265358979323846;
@@ -36,7 +38,7 @@ SizingStatus size_sensor_shell(const SizingInput& in, SizingResult& out) noexcep
 Eigen::Vector3d reconstruct_obstacle(const Eigen::Matrix4d& T_world_robot,
                                      const Eigen::Matrix4d& T_robot_link,
                                      const Eigen::Matrix4d& T_link_spot, double d_m) noexcept {
-  const Eigen::Vector4d p_k(0.0, 0.0, d_m, 1.0);  // eq. (5.22)
+  const Eigen::Vector4d p_k(0.0, 0.0, d_m, 1.0);                                   // eq. (5.22)
   const Eigen::Vector4d r = T_world_robot * (T_robot_link * (T_link_spot * p_k));  // eq. (5.23)
   return r.head<3>();
 }

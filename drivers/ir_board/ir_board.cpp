@@ -71,7 +71,8 @@ CodecStatus decode_reading(const hal::CanFrame& f, ReadingFrame& out) noexcept {
   std::uint8_t board = 0;
   if (classify(f.id, board) != IrFrameKind::kReading) return CodecStatus::kUnknownId;
   if (const CodecStatus s = check_shape(f); s != CodecStatus::kOk) return s;
-  if (!crc_ok(f, static_cast<std::uint16_t>(kReadingDataIdBase + board))) return CodecStatus::kBadCrc;
+  if (!crc_ok(f, static_cast<std::uint16_t>(kReadingDataIdBase + board)))
+    return CodecStatus::kBadCrc;
   ReadingFrame r;
   r.board = board;
   r.counter = f.data[1] & 0x0F;
@@ -115,7 +116,8 @@ CodecStatus decode_status(const hal::CanFrame& f, StatusFrame& out) noexcept {
   std::uint8_t board = 0;
   if (classify(f.id, board) != IrFrameKind::kStatus) return CodecStatus::kUnknownId;
   if (const CodecStatus st = check_shape(f); st != CodecStatus::kOk) return st;
-  if (!crc_ok(f, static_cast<std::uint16_t>(kStatusDataIdBase + board))) return CodecStatus::kBadCrc;
+  if (!crc_ok(f, static_cast<std::uint16_t>(kStatusDataIdBase + board)))
+    return CodecStatus::kBadCrc;
   StatusFrame s;
   s.board = board;
   s.counter = f.data[1] & 0x0F;

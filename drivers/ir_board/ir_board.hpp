@@ -52,7 +52,7 @@ enum IrStatusBit : std::uint8_t {
   kStatusSupplyLow = 1u << 0,
   kStatusSpotFault = 1u << 1,  ///< at least one spot reports kSpotFault
   kStatusOverTemp = 1u << 2,
-  kStatusReset = 1u << 3,      ///< first frames after a board reset
+  kStatusReset = 1u << 3,  ///< first frames after a board reset
 };
 
 /// One spot reading: a distance in mm (kRangeMinMm..kRangeMaxMm) or an IrCode.
@@ -103,20 +103,20 @@ inline constexpr FrameSpec kFrames[] = {
      kReadingDataIdBase + 0, 0},
     {"IrReading1", kReadingBaseId + 1, 8, false, BusId::kSensor, "SensorBoard",
      kReadingDataIdBase + 1, 0},
-    {"IrStatus0", kStatusBaseId + 0, 8, false, BusId::kSensor, "SensorBoard",
-     kStatusDataIdBase + 0, kStatusPeriodUs},
-    {"IrStatus1", kStatusBaseId + 1, 8, false, BusId::kSensor, "SensorBoard",
-     kStatusDataIdBase + 1, kStatusPeriodUs},
+    {"IrStatus0", kStatusBaseId + 0, 8, false, BusId::kSensor, "SensorBoard", kStatusDataIdBase + 0,
+     kStatusPeriodUs},
+    {"IrStatus1", kStatusBaseId + 1, 8, false, BusId::kSensor, "SensorBoard", kStatusDataIdBase + 1,
+     kStatusPeriodUs},
 };
 
 inline constexpr SignalSpec kReadingSignals[] = {
-    {"CRC", 0, 8, false, 1.0},    {"Counter", 8, 4, false, 1.0},  {"Status", 12, 4, false, 1.0},
-    {"SpotA", 16, 8, false, 1.0}, {"DistA", 24, 16, false, 1.0},  {"SpotB", 40, 8, false, 1.0},
+    {"CRC", 0, 8, false, 1.0},     {"Counter", 8, 4, false, 1.0}, {"Status", 12, 4, false, 1.0},
+    {"SpotA", 16, 8, false, 1.0},  {"DistA", 24, 16, false, 1.0}, {"SpotB", 40, 8, false, 1.0},
     {"DistB", 48, 16, false, 1.0},
 };
 inline constexpr SignalSpec kStatusSignals[] = {
-    {"CRC", 0, 8, false, 1.0},      {"Counter", 8, 4, false, 1.0},    {"Status", 12, 4, false, 1.0},
-    {"Spots", 16, 8, false, 1.0},   {"Firmware", 24, 8, false, 1.0},  {"SupplyMv", 32, 16, false, 1.0},
+    {"CRC", 0, 8, false, 1.0},    {"Counter", 8, 4, false, 1.0},   {"Status", 12, 4, false, 1.0},
+    {"Spots", 16, 8, false, 1.0}, {"Firmware", 24, 8, false, 1.0}, {"SupplyMv", 32, 16, false, 1.0},
     {"TempC", 48, 8, true, 1.0},
 };
 

@@ -5,9 +5,12 @@ namespace tcss::drivers::ir_board {
 IrBoardsRx::IrBoardsRx(const std::array<std::uint8_t, kMaxBoards>& spots_per_board,
                        StreamTimeouts timeouts) noexcept
     : spots_(spots_per_board), timeouts_(timeouts) {
-  for (auto& m : monitors_) m = StreamMonitor(timeouts);
-  for (auto& c : reading_counters_) c = E2eCounterCheck(16);
-  for (auto& c : status_counters_) c = E2eCounterCheck(16);
+  for (auto& m : monitors_)
+    m = StreamMonitor(timeouts);
+  for (auto& c : reading_counters_)
+    c = E2eCounterCheck(16);
+  for (auto& c : status_counters_)
+    c = E2eCounterCheck(16);
 }
 
 bool IrBoardsRx::accept_counter(int board, std::uint8_t counter, E2eCounterCheck& check) noexcept {
@@ -21,7 +24,8 @@ bool IrBoardsRx::accept_counter(int board, std::uint8_t counter, E2eCounterCheck
       counters_[board].frames_lost += lost;
       return true;
     case E2eStatus::kFirst:
-    case E2eStatus::kOk: return true;
+    case E2eStatus::kOk:
+      return true;
   }
   return true;
 }
@@ -68,12 +72,19 @@ bool IrBoardsRx::on_frame(const hal::CanFrame& f) noexcept {
     }
   }
   switch (st) {
-    case CodecStatus::kBadCrc: ++c.crc_errors; break;
-    case CodecStatus::kBadLength: ++c.bad_length; break;
+    case CodecStatus::kBadCrc:
+      ++c.crc_errors;
+      break;
+    case CodecStatus::kBadLength:
+      ++c.bad_length;
+      break;
     case CodecStatus::kOutOfRange:
-    case CodecStatus::kReserved: ++c.out_of_range; break;
+    case CodecStatus::kReserved:
+      ++c.out_of_range;
+      break;
     case CodecStatus::kOk:
-    case CodecStatus::kUnknownId: break;
+    case CodecStatus::kUnknownId:
+      break;
   }
   return true;
 }

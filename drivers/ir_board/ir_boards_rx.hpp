@@ -21,13 +21,13 @@ namespace tcss::drivers::ir_board {
 inline constexpr StreamTimeouts kBoardTimeouts{3 * 40'000'000LL, 1'000'000'000LL};
 
 struct BoardCounters {
-  std::uint64_t readings = 0;        ///< valid readings received
+  std::uint64_t readings = 0;  ///< valid readings received
   std::uint64_t crc_errors = 0;
   std::uint64_t counter_errors = 0;  ///< jumps and duplicates
   std::uint64_t frames_lost = 0;     ///< frames missing according to the counter
   std::uint64_t out_of_range = 0;    ///< spot index or distance outside the protocol
   std::uint64_t bad_length = 0;
-  std::uint64_t unknown_spot = 0;    ///< spot index beyond the spots this board has fitted
+  std::uint64_t unknown_spot = 0;  ///< spot index beyond the spots this board has fitted
 };
 
 /// One reading of this tick, with its receive time.
@@ -64,9 +64,7 @@ class IrBoardsRx {
   /// stale/lost once the timeouts have passed.
   [[nodiscard]] LinkState state(int board) const noexcept;
   [[nodiscard]] bool configured(int board) const noexcept { return spots_[board] != 0; }
-  [[nodiscard]] const BoardCounters& counters(int board) const noexcept {
-    return counters_[board];
-  }
+  [[nodiscard]] const BoardCounters& counters(int board) const noexcept { return counters_[board]; }
   [[nodiscard]] std::uint64_t unknown_board_frames() const noexcept { return unknown_board_; }
   [[nodiscard]] std::uint64_t overflow() const noexcept { return overflow_; }
   [[nodiscard]] std::uint8_t last_status(int board) const noexcept { return status_[board]; }

@@ -38,6 +38,20 @@ inline std::size_t free_count() noexcept {
   return g_frees.load(std::memory_order_relaxed);
 }
 
+/// Counts from its construction: allocations() and frees() since then.
+class AllocCounter {
+ public:
+  AllocCounter() noexcept : allocs_(alloc_count()), frees_(free_count()) {}
+  [[nodiscard]] long allocations() const noexcept {
+    return static_cast<long>(alloc_count() - allocs_);
+  }
+  [[nodiscard]] long frees() const noexcept { return static_cast<long>(free_count() - frees_); }
+
+ private:
+  std::size_t allocs_;
+  std::size_t frees_;
+};
+
 }  // namespace tcss::test
 
 #ifndef TCSS_ALLOC_COUNTER_NO_MALLOC_HOOKS

@@ -69,9 +69,9 @@ std::vector<CodeFrame> code_frames() {
   }
   for (const auto& f : ir_board::kFrames) {
     const bool status = f.id >= ir_board::kStatusBaseId;
-    v.push_back({f, status ? ir_board::kStatusSignals : ir_board::kReadingSignals,
-                 status ? std::size(ir_board::kStatusSignals)
-                        : std::size(ir_board::kReadingSignals)});
+    v.push_back(
+        {f, status ? ir_board::kStatusSignals : ir_board::kReadingSignals,
+         status ? std::size(ir_board::kStatusSignals) : std::size(ir_board::kReadingSignals)});
   }
   return v;
 }

@@ -21,8 +21,8 @@ std::array<std::uint8_t, kMaxBoards> layout() {
   return s;
 }
 
-CanFrame reading_frame(std::uint8_t board, std::uint8_t counter, std::uint8_t spot,
-                       std::uint16_t d, std::int64_t t_ns) {
+CanFrame reading_frame(std::uint8_t board, std::uint8_t counter, std::uint8_t spot, std::uint16_t d,
+                       std::int64_t t_ns) {
   ReadingFrame r;
   r.board = board;
   r.counter = counter;

@@ -16,8 +16,8 @@ TEST(Sizing, GivenTheThesisGeometryThenFormulaValuesRoundedUp) {
   SizingResult r;
   ASSERT_EQ(size_sensor_shell(in, r), SizingStatus::kOk);
   EXPECT_NEAR(r.n_sc_exact, 3.14159265358979 / std::atan(0.1 / (2 * (0.05 + 0.2))), 1e-12);
-  EXPECT_EQ(r.n_sc, 16);      // 15.92 rounded up
-  EXPECT_EQ(r.n_sl, 2);       // exactly 2: not rounded up to 3
+  EXPECT_EQ(r.n_sc, 16);  // 15.92 rounded up
+  EXPECT_EQ(r.n_sl, 2);   // exactly 2: not rounded up to 3
   EXPECT_DOUBLE_EQ(r.n_sl_exact, 2.0);
 }
 
@@ -65,9 +65,12 @@ TEST(Reconstruct, MatchesTheSpotOriginPlusDistanceAlongItsWorldZ) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int i = 0; i < 500; ++i) {
-    const Eigen::Matrix4d A = pose({u(rng), u(rng), u(rng) + 2}, 3 * u(rng), {u(rng), u(rng), u(rng)});
-    const Eigen::Matrix4d B = pose({u(rng) + 2, u(rng), u(rng)}, 3 * u(rng), {u(rng), u(rng), u(rng)});
-    const Eigen::Matrix4d C = pose({u(rng), u(rng) + 2, u(rng)}, 3 * u(rng), {u(rng), u(rng), u(rng)});
+    const Eigen::Matrix4d A =
+        pose({u(rng), u(rng), u(rng) + 2}, 3 * u(rng), {u(rng), u(rng), u(rng)});
+    const Eigen::Matrix4d B =
+        pose({u(rng) + 2, u(rng), u(rng)}, 3 * u(rng), {u(rng), u(rng), u(rng)});
+    const Eigen::Matrix4d C =
+        pose({u(rng), u(rng) + 2, u(rng)}, 3 * u(rng), {u(rng), u(rng), u(rng)});
     const double d = 0.08 + 0.36 * (u(rng) + 1);
     const Eigen::Matrix4d W = A * B * C;  // world pose of the spot
     const Eigen::Vector3d expected = W.topRightCorner<3, 1>() + d * W.block<3, 1>(0, 2);

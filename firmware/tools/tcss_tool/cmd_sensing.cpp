@@ -19,10 +19,11 @@ void run_sizing(const Json& in, Json& out) {
   s.n_pL = number(field(in, "n_pL"), "n_pL");
   control::SizingResult r;
   if (control::size_sensor_shell(s, r) != control::SizingStatus::kOk) {
-    throw InputError(
-        "sizes and point counts must be positive and d_o_m must not be negative");
+    throw InputError("sizes and point counts must be positive and d_o_m must not be negative");
   }
-  out = {{"n_sc", r.n_sc}, {"n_sl", r.n_sl}, {"n_sc_exact", r.n_sc_exact},
+  out = {{"n_sc", r.n_sc},
+         {"n_sl", r.n_sl},
+         {"n_sc_exact", r.n_sc_exact},
          {"n_sl_exact", r.n_sl_exact}};
 }
 
@@ -30,7 +31,8 @@ Eigen::Matrix4d transform(const Json& in, const std::string& key) {
   const auto m = matrix(field(in, key), key, 4, 4);
   Eigen::Matrix4d T;
   for (int i = 0; i < 4; ++i) {
-    for (int j = 0; j < 4; ++j) T(i, j) = m[i][j];
+    for (int j = 0; j < 4; ++j)
+      T(i, j) = m[i][j];
   }
   const Eigen::Vector4d last = T.row(3).transpose();
   if ((last - Eigen::Vector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9) {
