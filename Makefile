@@ -67,8 +67,11 @@ tidy: configure
 	clang-tidy -p $(BUILD) --quiet $(filter %.cpp,$(filter-out tests/%,$(SOURCES)))
 
 cppcheck: configure
-	cppcheck --project=$(BUILD)/compile_commands.json --enable=warning,performance,portability \
-	  --suppress='*:/usr/*' --inline-suppr --error-exitcode=1 -q
+	cppcheck --std=c++20 --language=c++ --enable=warning,performance,portability \
+	  $(foreach l,control hal drivers firmware sim,-I$(BUILD)/include/$(l)) \
+	  --suppress=missingIncludeSystem --inline-suppr --error-exitcode=1 -q \
+	  $(filter %.cpp,$(filter control/% hal/% drivers/% firmware/% sim-bus/%,$(SOURCES))) \
+	  && echo "cppcheck: clean"
 
 asan:
 	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DTCSS_SANITIZE=address

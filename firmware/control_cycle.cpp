@@ -6,7 +6,6 @@ using drivers::CodecStatus;
 using drivers::JointSample;
 
 namespace {
-constexpr int kSensor = static_cast<int>(drivers::BusId::kSensor);
 constexpr int kController = static_cast<int>(drivers::BusId::kController);
 constexpr int kAxes = static_cast<int>(drivers::BusId::kAxes);
 // Frames drained per bus per tick: bounded work even under a flood (the rest waits).

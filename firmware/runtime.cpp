@@ -40,7 +40,6 @@ void name_thread(const char* name) {
   pthread_setname_np(pthread_self(), name);
 }
 
-constexpr int kSensor = static_cast<int>(drivers::BusId::kSensor);
 constexpr int kController = static_cast<int>(drivers::BusId::kController);
 constexpr int kAxes = static_cast<int>(drivers::BusId::kAxes);
 
@@ -214,8 +213,6 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
     result.bus[b] = last.bus[b];
   }
   result.bus[kAxes].tx = axes_tx->stats().tx_frames;
-  // Frames the transport lost before the rx task read them are drops of that bus.
-  (void)kSensor;
   return 0;
 }
 

@@ -12,7 +12,7 @@ struct RtOptions {
   bool lock_memory = true;  ///< mlockall(MCL_CURRENT | MCL_FUTURE)
   int fifo_priority = 80;   ///< SCHED_FIFO priority; 0 keeps SCHED_OTHER
   int cpu = -1;             ///< pin to this CPU; -1 leaves affinity alone
-  std::size_t prefault_stack_bytes = 256 * 1024;
+  std::size_t prefault_stack_bytes = std::size_t{256} * 1024;
 };
 
 struct RtReport {
