@@ -9,3 +9,7 @@ foreach(peer IN ITEMS controller axes)
   add_executable(tcss-sim-${peer} main_sim_${peer}.cpp)
   target_link_libraries(tcss-sim-${peer} PRIVATE tcss_sim)
 endforeach()
+
+# The emulated IRC5's task-program checker (and, later, runner).
+add_executable(tcss-irc5 main_irc5.cpp)
+target_link_libraries(tcss-irc5 PRIVATE tcss_sim)

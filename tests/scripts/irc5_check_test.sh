@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# tcss-irc5 --check: the shipped task programs pass and list their skills in program order;
+# a broken program fails with exit 2 and a file:line:col: prefix; --help works; running
+# programs is refused honestly.
+# Usage: irc5_check_test.sh SRC_DIR BUILD_DIR
+set -euo pipefail
+src=$1; build=$2; irc5=$build/bin/tcss-irc5
+work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+cd "$src"
+
+# --help: exit 0 and a usage line
+"$irc5" --help > "$work/help.txt" || fail "--help exited $?"
+grep -q '^usage: tcss-irc5 --check PROGRAM' "$work/help.txt" || fail "--help prints no usage"
+
+# Good programs: exit 0 and exactly the expected skill lines.
+expect_ok() {  # expect_ok EXPECTED_FILE PROGRAM...
+  local want=$1; shift
+  local rc=0
+  "$irc5" --check "$@" > "$work/out.txt" 2> "$work/err.txt" || rc=$?
+  [ "$rc" = 0 ] || { cat "$work/err.txt"; fail "--check $* exited $rc"; }
+  diff -u "$want" "$work/out.txt" || fail "--check $* printed other skills"
+}
+cat > "$work/pal.txt" <<'OUT'
+tasks/palletising.mod: T_ROB_L: skill 1 "222111" (line 23), skill 2 "233333" (line 29), skill 3 "222331" (line 36), skill 4 "233333" (line 45), skill 5 "222111" (line 52)
+OUT
+expect_ok "$work/pal.txt" tasks/palletising.mod
+cat > "$work/estop.txt" <<'OUT'
+tasks/estop_button.mod: T_ROB_R: skill 1 "222111" (line 16), skill 2 "333331" (line 23)
+OUT
+expect_ok "$work/estop.txt" tasks/estop_button.mod
+cat > "$work/tray.txt" <<'OUT'
+tasks/tray_left.mod: T_ROB_L: skill 1 "222111" (line 26), skill 2 "222331" rel "333333" (line 35), skill 3 "222111" (line 49)
+tasks/tray_right.mod: T_ROB_R: skill 1 "222111" (line 26), skill 2 "222331" rel "333333" (line 35), skill 3 "222111" (line 49)
+OUT
+expect_ok "$work/tray.txt" tasks/tray_left.mod tasks/tray_right.mod
+# Two independent single-arm programs check together too (one per arm).
+cat "$work/pal.txt" "$work/estop.txt" > "$work/both.txt"
+expect_ok "$work/both.txt" tasks/palletising.mod tasks/estop_button.mod
+
+# Bad programs: exit 2, nothing on stdout, one line file:line:col: message on stderr.
+expect_error() {  # expect_error PREFIX PROGRAM...
+  local prefix=$1; shift
+  local rc=0
+  "$irc5" --check "$@" > "$work/out.txt" 2> "$work/err.txt" || rc=$?
+  [ "$rc" = 2 ] || fail "--check $* exited $rc, expected 2"
+  [ ! -s "$work/out.txt" ] || fail "--check $* printed skills despite the error"
+  [ "$(wc -l < "$work/err.txt")" = 1 ] || { cat "$work/err.txt"; fail "not one error line"; }
+  grep -q "^$prefix" "$work/err.txt" || { cat "$work/err.txt"; fail "expected prefix $prefix"; }
+}
+sed 's/constType := "233333";/constType := "23x333";/' tasks/palletising.mod > "$work/bad_type.mod"
+expect_error "$work/bad_type.mod:29:21: invalid constraint type 'x' for z" "$work/bad_type.mod"
+sed 's/MoveL inserted, v50/MoveL insertd, v50/' tasks/palletising.mod > "$work/bad_target.mod"
+expect_error "$work/bad_target.mod:33:11: undeclared target 'insertd'; did you mean inserted?" \
+  "$work/bad_target.mod"
+# The right arm forgets SyncMoveOff: its own check finds the unclosed block first.
+grep -v 'SyncMoveOff' tasks/tray_right.mod > "$work/tray_right.mod"
+expect_error "$work/tray_right.mod:45:5: WaitSyncTask inside the SyncMoveOn block" \
+  tasks/tray_left.mod "$work/tray_right.mod"
+# The left arm alone cannot synchronise.
+expect_error "tasks/tray_left.mod:32:5: WaitSyncTask synchronises with T_ROB_R" tasks/tray_left.mod
+# The first error stops the check: a good program after a bad one is not listed.
+expect_error "$work/bad_type.mod:29:21:" "$work/bad_type.mod" tasks/estop_button.mod
+expect_error "$work/missing.mod:0:0: cannot open" "$work/missing.mod"
+
+# Usage errors and the not-yet-available run mode: exit 2 with a message.
+rc=0; "$irc5" tasks/palletising.mod 2> "$work/err.txt" || rc=$?
+[ "$rc" = 2 ] || fail "running a program exited $rc, expected 2"
+grep -q 'not available yet' "$work/err.txt" || fail "run mode does not say it is unavailable"
+rc=0; "$irc5" --check 2> /dev/null || rc=$?; [ "$rc" = 2 ] || fail "--check without files: $rc"
+rc=0; "$irc5" --frobnicate 2> /dev/null || rc=$?; [ "$rc" = 2 ] || fail "unknown option: $rc"
+echo "irc5_check_test: all checks passed"
