@@ -38,6 +38,16 @@ expect_ok "$work/tray.txt" tasks/tray_left.mod tasks/tray_right.mod
 cat "$work/pal.txt" "$work/estop.txt" > "$work/both.txt"
 expect_ok "$work/both.txt" tasks/palletising.mod tasks/estop_button.mod
 
+# The dual-arm example of docs/task-language.md checks, with its right-arm twin.
+awk '/^## Example: a dual-arm skill/{f=1} f&&/^```$/{n++; next} f&&n==1{print}' \
+  docs/task-language.md > "$work/doc_left.mod"
+sed 's/MODULE T_ROB_L/MODULE T_ROB_R/; s/150,/-150,/' "$work/doc_left.mod" > "$work/doc_right.mod"
+cat > "$work/doc.txt" <<OUT
+$work/doc_left.mod: T_ROB_L: skill 1 "222111" (line 9), skill 2 "222331" rel "333333" (line 14)
+$work/doc_right.mod: T_ROB_R: skill 1 "222111" (line 9), skill 2 "222331" rel "333333" (line 14)
+OUT
+expect_ok "$work/doc.txt" "$work/doc_left.mod" "$work/doc_right.mod"
+
 # Bad programs: exit 2, nothing on stdout, one line file:line:col: message on stderr.
 expect_error() {  # expect_error PREFIX PROGRAM...
   local prefix=$1; shift
