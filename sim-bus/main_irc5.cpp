@@ -64,9 +64,11 @@ int main(int argc, char** argv) {
   try {
     std::vector<sim::Program> programs;
     programs.reserve(files.size());
-    for (const auto& f : files) programs.push_back(sim::load_task_program(f));
+    for (const auto& f : files)
+      programs.push_back(sim::load_task_program(f));
     sim::check_task_set(programs);
-    for (const auto& p : programs) std::printf("%s\n", sim::format_skills(p).c_str());
+    for (const auto& p : programs)
+      std::printf("%s\n", sim::format_skills(p).c_str());
   } catch (const sim::TaskProgramError& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 2;

@@ -15,16 +15,20 @@ namespace {
 
 std::string lower(std::string_view s) {
   std::string r(s);
-  for (char& c : r) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (char& c : r)
+    c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return r;
 }
 
-bool iequals(std::string_view a, std::string_view b) { return lower(a) == lower(b); }
+bool iequals(std::string_view a, std::string_view b) {
+  return lower(a) == lower(b);
+}
 
 std::size_t edit_distance(std::string_view a, std::string_view b) {
   const std::string x = lower(a), y = lower(b);
   std::vector<std::size_t> row(y.size() + 1);
-  for (std::size_t j = 0; j <= y.size(); ++j) row[j] = j;
+  for (std::size_t j = 0; j <= y.size(); ++j)
+    row[j] = j;
   for (std::size_t i = 1; i <= x.size(); ++i) {
     std::size_t diag = row[0];
     row[0] = i;
@@ -131,9 +135,9 @@ class Lexer {
         t.kind = Tok::kAssign;
       } else {
         static constexpr std::pair<char, Tok> kPunct[] = {
-            {';', Tok::kSemi},     {',', Tok::kComma},     {'[', Tok::kLBracket},
-            {']', Tok::kRBracket}, {'(', Tok::kLParen},    {')', Tok::kRParen},
-            {'{', Tok::kLBrace},   {'}', Tok::kRBrace},    {'\\', Tok::kBackslash},
+            {';', Tok::kSemi},     {',', Tok::kComma},  {'[', Tok::kLBracket},
+            {']', Tok::kRBracket}, {'(', Tok::kLParen}, {')', Tok::kRParen},
+            {'{', Tok::kLBrace},   {'}', Tok::kRBrace}, {'\\', Tok::kBackslash},
             {'-', Tok::kMinus},    {'+', Tok::kPlus},
         };
         bool found = false;
@@ -147,8 +151,9 @@ class Lexer {
         }
         if (!found) {
           if (c == '=')
-            fail(t.loc, "unexpected '=': assignment is written ':=' (for example constType := "
-                        "\"222111\";)");
+            fail(t.loc,
+                 "unexpected '=': assignment is written ':=' (for example constType := "
+                 "\"222111\";)");
           if (c == ':') fail(t.loc, "unexpected ':': did you mean ':='?");
           std::string shown = std::isprint(static_cast<unsigned char>(c))
                                   ? std::string("'") + c + "'"
@@ -183,7 +188,8 @@ class Lexer {
     while (pos_ < src_.size()) {
       const char c = src_[pos_];
       if (c == '!') {
-        while (pos_ < src_.size() && src_[pos_] != '\n') advance();
+        while (pos_ < src_.size() && src_[pos_] != '\n')
+          advance();
       } else if (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
         advance();
       } else {
@@ -213,8 +219,7 @@ class Lexer {
     if (std::isalnum(static_cast<unsigned char>(peek(0))) || peek(0) == '_' || peek(0) == '.') {
       std::string bad = t.text;
       std::size_t k = 0;
-      while (std::isalnum(static_cast<unsigned char>(peek(k))) || peek(k) == '_' ||
-             peek(k) == '.')
+      while (std::isalnum(static_cast<unsigned char>(peek(k))) || peek(k) == '_' || peek(k) == '.')
         bad += peek(k++);
       fail(t.loc, "malformed number '" + bad + "'");
     }
@@ -275,15 +280,22 @@ struct PendingRef {
 
 const std::vector<std::string>& instruction_names() {
   static const std::vector<std::string> k = {
-      "activateCollAvSystem", "deactivateCollAvSystem", "WaitUntil",  "WaitTime",
-      "MoveL",                "MoveJ",                  "MoveAbsJ",   "SyncMoveOn",
-      "SyncMoveOff",          "WaitSyncTask",
+      "activateCollAvSystem",
+      "deactivateCollAvSystem",
+      "WaitUntil",
+      "WaitTime",
+      "MoveL",
+      "MoveJ",
+      "MoveAbsJ",
+      "SyncMoveOn",
+      "SyncMoveOff",
+      "WaitSyncTask",
   };
   return k;
 }
 
 const std::vector<std::string>& assignable_names() {
-  static const std::vector<std::string> k = {"constType",   "relType",     "robTransReq",
+  static const std::vector<std::string> k = {"constType",   "relType",      "robTransReq",
                                              "robTransAll", "robTaskCompl", "taskStart"};
   return k;
 }
@@ -308,14 +320,16 @@ bool parse_flag(std::string_view name, Flag& out) {
 
 /// RAPID instructions that the emulated controller's communication routine performs itself.
 bool is_routine_instruction(std::string_view name) {
-  static const char* const k[] = {"StopMove",   "StartMove",    "StorePath", "RestoPath",
-                                  "ClearPath",  "SpeedRefresh", "MocGenInstr"};
+  static const char* const k[] = {"StopMove",  "StartMove",    "StorePath",  "RestoPath",
+                                  "ClearPath", "SpeedRefresh", "MocGenInstr"};
   for (const char* n : k)
     if (iequals(name, n)) return true;
   return false;
 }
 
-std::string loc_text(SourceLoc l) { return "line " + std::to_string(l.line); }
+std::string loc_text(SourceLoc l) {
+  return "line " + std::to_string(l.line);
+}
 
 class Parser {
  public:
@@ -367,8 +381,9 @@ class Parser {
   // ---- module level
   void parse_module() {
     if (cur().kind == Tok::kEof)
-      fail(cur().loc, "the program is empty: write one MODULE T_ROB_L (left arm) or "
-                      "T_ROB_R (right arm) ... ENDMODULE");
+      fail(cur().loc,
+           "the program is empty: write one MODULE T_ROB_L (left arm) or "
+           "T_ROB_R (right arm) ... ENDMODULE");
     if (!at_kw("MODULE"))
       fail(cur().loc, "expected MODULE at the start of the program, found " + describe(cur()) +
                           "; a program is one MODULE T_ROB_L or T_ROB_R ... ENDMODULE");
@@ -408,8 +423,8 @@ class Parser {
       } else if (cur().kind == Tok::kEof) {
         fail(cur().loc, "missing ENDMODULE: module " + p_.module + " opened at " +
                             loc_text(p_.module_loc) + " is not closed");
-      } else if (cur().kind == Tok::kIdent && (is_instruction(cur().text) ||
-                                               next_tok().kind == Tok::kAssign)) {
+      } else if (cur().kind == Tok::kIdent &&
+                 (is_instruction(cur().text) || next_tok().kind == Tok::kAssign)) {
         fail(cur().loc, "statements belong inside PROC main() ... ENDPROC, found " +
                             describe(cur()) + " at module level");
       } else {
@@ -438,8 +453,9 @@ class Parser {
     for (const char* b : {"constType", "relType", "taskStart", "robTransReq", "robTransAll",
                           "robTaskCompl", "tool0", "vmax", "fine", "TRUE", "FALSE", "NOT"}) {
       if (iequals(name.text, b))
-        fail(name.loc, "'" + name.text + "' is built in and cannot be declared; remove this "
-                                         "declaration or pick another name");
+        fail(name.loc, "'" + name.text +
+                           "' is built in and cannot be declared; remove this "
+                           "declaration or pick another name");
     }
     for (const auto& d : declared_) {
       if (iequals(d.name, name.text))
@@ -482,24 +498,22 @@ class Parser {
       v.str = take().text;
       return v;
     }
-    fail(cur().loc, "expected a value (a number, a string or a [...] list), found " +
-                        describe(cur()));
+    fail(cur().loc,
+         "expected a value (a number, a string or a [...] list), found " + describe(cur()));
   }
 
   /// Reads a list of `n` numbers; `what` names it in messages.
   template <std::size_t N>
   void numbers(const Value& v, std::array<double, N>& out, const std::string& what,
                const std::string& shape) {
-    if (v.kind != Value::Kind::kList)
-      fail(v.loc, what + " must be a list " + shape);
+    if (v.kind != Value::Kind::kList) fail(v.loc, what + " must be a list " + shape);
     if (v.items.size() != N)
       fail(v.loc, what + " needs " + std::to_string(N) + " numbers " + shape + ", found " +
                       std::to_string(v.items.size()));
     for (std::size_t k = 0; k < N; ++k) {
       if (v.items[k].kind != Value::Kind::kNumber)
         fail(v.items[k].loc, what + " holds numbers only " + shape);
-      if (!std::isfinite(v.items[k].number))
-        fail(v.items[k].loc, what + ": number out of range");
+      if (!std::isfinite(v.items[k].number)) fail(v.items[k].loc, what + ": number out of range");
       out[k] = v.items[k].number;
     }
   }
@@ -532,8 +546,8 @@ class Parser {
     }
     if (ty == "syncident") {
       if (st != "var")
-        fail(storage.loc, "a syncident is declared VAR (as in RAPID): VAR syncident " +
-                              name.text + ";");
+        fail(storage.loc,
+             "a syncident is declared VAR (as in RAPID): VAR syncident " + name.text + ";");
       if (cur().kind == Tok::kAssign)
         fail(cur().loc, "a syncident takes no value: VAR syncident " + name.text + ";");
       expect_semi("the declaration of " + name.text);
@@ -562,11 +576,11 @@ class Parser {
       r.loc = name.loc;
       const std::string shape = "[[x, y, z], [q1, q2, q3, q4]]";
       if (v.kind != Value::Kind::kList || v.items.size() != 2)
-        fail(v.loc, "robtarget " + name.text + " is " + shape +
-                        " (position in mm, orientation quaternion), found " +
-                        (v.kind == Value::Kind::kList
-                             ? std::to_string(v.items.size()) + " components"
-                             : std::string("a single value")));
+        fail(v.loc,
+             "robtarget " + name.text + " is " + shape +
+                 " (position in mm, orientation quaternion), found " +
+                 (v.kind == Value::Kind::kList ? std::to_string(v.items.size()) + " components"
+                                               : std::string("a single value")));
       numbers(v.items[0], r.pos_mm, "the position of " + name.text, "[x, y, z] in mm");
       numbers(v.items[1], r.quat_wxyz, "the orientation of " + name.text,
               "[q1, q2, q3, q4] (q1 scalar)");
@@ -588,8 +602,7 @@ class Parser {
         fail(v.loc, "jointtarget " + name.text + " is " + shape +
                         " (seven joint angles in degrees, in kinematic-chain order); RAPID's "
                         "[[rax_1, ..., rax_6], [eax_a, ...]] form is not used");
-      numbers(v.items[0], j.q_deg, "the joint angles of " + name.text,
-              "[q1, ..., q7] in degrees");
+      numbers(v.items[0], j.q_deg, "the joint angles of " + name.text, "[q1, ..., q7] in degrees");
       p_.jointtargets.push_back(j);
     } else {  // tasks
       TaskList tl;
@@ -605,8 +618,9 @@ class Parser {
           fail(e.loc, "each task list entry is [\"TASKNAME\"], e.g. [\"T_ROB_R\"]");
         const std::string& tn = e.items[0].str;
         if (!iequals(tn, "T_ROB_L") && !iequals(tn, "T_ROB_R"))
-          fail(e.items[0].loc, "task \"" + tn + "\" is not an arm task: use \"T_ROB_L\" or "
-                                                "\"T_ROB_R\"");
+          fail(e.items[0].loc, "task \"" + tn +
+                                   "\" is not an arm task: use \"T_ROB_L\" or "
+                                   "\"T_ROB_R\"");
         for (const auto& seen : tl.tasks)
           if (iequals(seen, tn))
             fail(e.items[0].loc, "task \"" + tn + "\" appears twice in " + name.text);
@@ -641,8 +655,9 @@ class Parser {
     ConstraintTypes ct;
     const std::string& s = str.text;
     if (s.size() != 6)
-      fail(str.loc, var + " needs 6 characters, one per TCP coordinate x y z rx ry rz (for "
-                          "example \"222111\"), found " +
+      fail(str.loc, var +
+                        " needs 6 characters, one per TCP coordinate x y z rx ry rz (for "
+                        "example \"222111\"), found " +
                         std::to_string(s.size()));
     for (std::size_t k = 0; k < 6; ++k) {
       const char c = s[k];
@@ -706,8 +721,8 @@ class Parser {
              const std::string& form) {
     if (args.size() == n) return;
     const SourceLoc at = args.size() > n ? args[n].tok.loc : instr.loc;
-    fail(at, instr.text + " takes " + std::to_string(n) + " argument" + (n == 1 ? "" : "s") +
-                 " (" + form + "), found " + std::to_string(args.size()));
+    fail(at, instr.text + " takes " + std::to_string(n) + " argument" + (n == 1 ? "" : "s") + " (" +
+                 form + "), found " + std::to_string(args.size()));
   }
 
   void no_id(const std::vector<Arg>& args) {
@@ -734,8 +749,7 @@ class Parser {
     }
     const std::string h = lower(head.text);
     if (h == "activatecollavsystem" || h == "deactivatecollavsystem") {
-      if (cur().kind != Tok::kSemi && cur().loc.line == head.loc.line &&
-          cur().kind != Tok::kEof)
+      if (cur().kind != Tok::kSemi && cur().loc.line == head.loc.line && cur().kind != Tok::kEof)
         fail(cur().loc, head.text + " takes no arguments; write " + head.text + ";");
       expect_semi(head.text);
       add(h[0] == 'a' ? StmtKind::kActivate : StmtKind::kDeactivate, head.loc);
@@ -750,10 +764,10 @@ class Parser {
       const Token f = cur();
       Flag flag{};
       if (f.kind != Tok::kIdent || !parse_flag(f.text, flag))
-        fail(f.loc, "WaitUntil waits on a flag: taskStart, robTransReq, robTransAll or "
-                    "robTaskCompl, optionally with NOT; found " +
-                        describe(f) +
-                        (f.kind == Tok::kIdent ? did_you_mean(f.text, flag_names()) : ""));
+        fail(f.loc,
+             "WaitUntil waits on a flag: taskStart, robTransReq, robTransAll or "
+             "robTaskCompl, optionally with NOT; found " +
+                 describe(f) + (f.kind == Tok::kIdent ? did_you_mean(f.text, flag_names()) : ""));
       take();
       expect_semi("WaitUntil " + f.text);
       Statement& s = add(StmtKind::kWaitUntil, head.loc);
@@ -768,8 +782,8 @@ class Parser {
       no_id(args);
       if (args[0].tok.kind != Tok::kNumber || args[0].tok.number < 0.0 ||
           args[0].tok.number > 3600.0)
-        fail(args[0].tok.loc, "WaitTime takes a time in seconds from 0 to 3600, found " +
-                                  describe(args[0].tok));
+        fail(args[0].tok.loc,
+             "WaitTime takes a time in seconds from 0 to 3600, found " + describe(args[0].tok));
       add(StmtKind::kWaitTime, head.loc).wait_s = args[0].tok.number;
       return;
     }
@@ -834,16 +848,18 @@ class Parser {
                          "4.4.4), which the emulated IRC5 runs itself; task programs do not "
                          "call it");
     bool is_flag_or_var = false;
-    for (const auto& n : assignable_names()) is_flag_or_var |= iequals(n, head.text);
+    for (const auto& n : assignable_names())
+      is_flag_or_var |= iequals(n, head.text);
     if (is_flag_or_var)
       fail(prev().end, "expected ':=' after " + head.text + ", found " + describe(cur()));
-    fail(head.loc, "unknown instruction '" + head.text + "'" +
-                       [&] {
-                         const std::string d = did_you_mean(head.text, instruction_names());
-                         return d.empty() ? std::string("; see docs/task-language.md for the "
-                                                        "instructions of the task language")
-                                          : d;
-                       }());
+    fail(
+        head.loc, "unknown instruction '" + head.text + "'" + [&] {
+          const std::string d = did_you_mean(head.text, instruction_names());
+          return d.empty() ? std::string(
+                                 "; see docs/task-language.md for the "
+                                 "instructions of the task language")
+                           : d;
+        }());
   }
 
   void parse_speed(const Arg& a, MoveArgs& m) {
@@ -936,13 +952,15 @@ class Parser {
   template <class T>
   std::string suggest(const std::vector<T>& v, const std::string& name) const {
     std::vector<std::string> names;
-    for (const auto& e : v) names.push_back(e.name);
+    for (const auto& e : v)
+      names.push_back(e.name);
     return did_you_mean(name, names);
   }
 
   static std::string undeclared(const std::string& what, const std::string& name,
                                 const std::string& suggestion, const std::string& hint) {
-    return "undeclared " + what + " '" + name + "'" + (suggestion.empty() ? ": " + hint : suggestion);
+    return "undeclared " + what + " '" + name + "'" +
+           (suggestion.empty() ? ": " + hint : suggestion);
   }
 
   void resolve() {
@@ -965,21 +983,20 @@ class Parser {
                                         ? "; use MoveAbsJ " + r.name + ", ... for joint targets"
                                         : "")));
         }
-        fail(r.loc, undeclared("target", r.name,
-                               joint ? suggest(p_.jointtargets, r.name)
-                                     : suggest(p_.robtargets, r.name),
-                               "declare it at module level, e.g. " +
-                                   (joint ? "CONST jointtarget " + r.name +
-                                                " := [[0, 0, 0, 0, 0, 0, 0]];"
-                                          : "CONST robtarget " + r.name +
-                                                " := [[400, 0, 200], [0, 0, 1, 0]];")));
+        fail(r.loc,
+             undeclared(
+                 "target", r.name,
+                 joint ? suggest(p_.jointtargets, r.name) : suggest(p_.robtargets, r.name),
+                 "declare it at module level, e.g. " +
+                     (joint ? "CONST jointtarget " + r.name + " := [[0, 0, 0, 0, 0, 0, 0]];"
+                            : "CONST robtarget " + r.name + " := [[400, 0, 200], [0, 0, 1, 0]];")));
       } else if (r.role == PendingRef::Role::kSyncIdent) {
         const int k = find(p_.syncidents, r.name);
         if (k < 0)
-          fail(r.loc, other.empty() ? undeclared("syncident", r.name,
-                                                 suggest(p_.syncidents, r.name),
-                                                 "declare it with VAR syncident " + r.name + ";")
-                                    : "'" + r.name + "' is " + other + ", not a syncident");
+          fail(r.loc, other.empty()
+                          ? undeclared("syncident", r.name, suggest(p_.syncidents, r.name),
+                                       "declare it with VAR syncident " + r.name + ";")
+                          : "'" + r.name + "' is " + other + ", not a syncident");
         s.syncident = k;
       } else {
         const int k = find(p_.task_lists, r.name);
@@ -991,10 +1008,11 @@ class Parser {
                           : "'" + r.name + "' is " + other + ", not a task list");
         const TaskList& tl = p_.task_lists[static_cast<std::size_t>(k)];
         bool self = false;
-        for (const auto& t : tl.tasks) self |= iequals(t, p_.module);
+        for (const auto& t : tl.tasks)
+          self |= iequals(t, p_.module);
         if (!self || tl.tasks.size() < 2)
-          fail(r.loc, "task list " + tl.name + " must name both arm tasks, this one (" +
-                          p_.module + ") and the other arm's: [[\"T_ROB_L\"], [\"T_ROB_R\"]]");
+          fail(r.loc, "task list " + tl.name + " must name both arm tasks, this one (" + p_.module +
+                          ") and the other arm's: [[\"T_ROB_L\"], [\"T_ROB_R\"]]");
         s.tasks = k;
       }
     }
@@ -1023,9 +1041,7 @@ class Parser {
                              ", but that skill has no SyncMoveOn block: remove relType or "
                              "synchronise the skill's moves with the other arm");
     };
-    auto task_start_eventually = [&] {
-      return phase == Phase::kActivating || phase == Phase::kOn;
-    };
+    auto task_start_eventually = [&] { return phase == Phase::kActivating || phase == Phase::kOn; };
 
     for (std::size_t k = 0; k < p_.statements.size(); ++k) {
       Statement& s = p_.statements[k];
@@ -1065,15 +1081,14 @@ class Parser {
           break;
         }
         case StmtKind::kRelType: {
-          if (skill < 0)
-            fail(s.loc, "relType belongs to a skill: assign constType before it");
+          if (skill < 0) fail(s.loc, "relType belongs to a skill: assign constType before it");
           Skill& sk = p_.skills[static_cast<std::size_t>(skill)];
           if (in_sync)
             fail(s.loc, "relType cannot change inside the SyncMoveOn block of " +
                             loc_text(sync_loc) + "; set it right after the skill's constType");
           if (sk.has_rel)
-            fail(s.loc, "relType is already set for skill " + std::to_string(sk.number) +
-                            " at " + loc_text(sk.rel_loc) + "; keep one");
+            fail(s.loc, "relType is already set for skill " + std::to_string(sk.number) + " at " +
+                            loc_text(sk.rel_loc) + "; keep one");
           if (skill_sent)
             fail(s.loc, "relType must be set before skill " + std::to_string(sk.number) +
                             " is requested (activateCollAvSystem or robTransReq := TRUE); "
@@ -1088,8 +1103,9 @@ class Parser {
             fail(s.loc, "the collision avoidance system is already activated at " +
                             loc_text(activate_loc) + "; activate it once per program");
           if (skill < 0)
-            fail(s.loc, "activateCollAvSystem sends the first skill's constraint types: assign "
-                        "constType (e.g. constType := \"222111\";) before it");
+            fail(s.loc,
+                 "activateCollAvSystem sends the first skill's constraint types: assign "
+                 "constType (e.g. constType := \"222111\";) before it");
           phase = Phase::kActivating;
           activate_loc = s.loc;
           skill_sent = true;
@@ -1100,11 +1116,13 @@ class Parser {
           if (deact || s.flag == Flag::kRobTaskCompl) {
             const std::string what = deact ? "deactivateCollAvSystem" : "robTaskCompl := TRUE";
             if (!deact && !s.value)
-              fail(s.loc, "robTaskCompl is set once, at the end of the task, and cannot be "
-                          "cleared");
+              fail(s.loc,
+                   "robTaskCompl is set once, at the end of the task, and cannot be "
+                   "cleared");
             if (phase == Phase::kOff)
-              fail(s.loc, what + " requests deactivation, but the collision avoidance system "
-                                 "was never activated: call activateCollAvSystem; first");
+              fail(s.loc, what +
+                              " requests deactivation, but the collision avoidance system "
+                              "was never activated: call activateCollAvSystem; first");
             if (phase == Phase::kActivating)
               fail(s.loc, what + " before the activation of " + loc_text(activate_loc) +
                               " is answered: write WaitUntil taskStart; first");
@@ -1122,18 +1140,20 @@ class Parser {
             break;
           }
           if (s.flag == Flag::kTaskStart)
-            fail(s.loc, "taskStart is set by the communication routine when activation and "
-                        "deactivation are answered; programs only wait on it");
+            fail(s.loc,
+                 "taskStart is set by the communication routine when activation and "
+                 "deactivation are answered; programs only wait on it");
           if (s.flag == Flag::kRobTransReq) {
             if (!s.value)
-              fail(s.loc, "robTransReq is cleared by the communication routine when the "
-                          "transition is done; the program only sets it TRUE");
+              fail(s.loc,
+                   "robTransReq is cleared by the communication routine when the "
+                   "transition is done; the program only sets it TRUE");
             if (phase == Phase::kOff)
-              fail(s.loc, "a skill transition needs the collision avoidance system active: call "
-                          "activateCollAvSystem; and WaitUntil taskStart; first");
+              fail(s.loc,
+                   "a skill transition needs the collision avoidance system active: call "
+                   "activateCollAvSystem; and WaitUntil taskStart; first");
             if (phase == Phase::kActivating)
-              fail(s.loc, "robTransReq := TRUE before the activation of " +
-                              loc_text(activate_loc) +
+              fail(s.loc, "robTransReq := TRUE before the activation of " + loc_text(activate_loc) +
                               " is answered: write WaitUntil taskStart; first");
             if (phase != Phase::kOn)
               fail(s.loc, "no skill transition after the task completion (robTaskCompl at " +
@@ -1147,8 +1167,9 @@ class Parser {
                               ", so this transition's WaitUntil robTransAll would pass at "
                               "once; reset it first with robTransAll := FALSE;");
             if (skill_sent)
-              fail(s.loc, "no new skill to go to: assign the next skill's constType before "
-                          "robTransReq := TRUE");
+              fail(s.loc,
+                   "no new skill to go to: assign the next skill's constType before "
+                   "robTransReq := TRUE");
             pending_transition = true;
             trans_loc = s.loc;
             skill_sent = true;
@@ -1156,8 +1177,9 @@ class Parser {
           }
           // robTransAll
           if (s.value)
-            fail(s.loc, "robTransAll is set by the communication routine when a transition is "
-                        "done; the program only resets it with robTransAll := FALSE;");
+            fail(s.loc,
+                 "robTransAll is set by the communication routine when a transition is "
+                 "done; the program only resets it with robTransAll := FALSE;");
           if (pending_transition)
             fail(s.loc, "robTransAll := FALSE while the transition requested at " +
                             loc_text(trans_loc) +
@@ -1191,13 +1213,13 @@ class Parser {
             std::string why;
             switch (s.flag) {
               case Flag::kTaskStart:
-                why = s.value ? (phase == Phase::kOff
-                                     ? "the system is not activated: call activateCollAvSystem; "
-                                       "first"
-                                     : "the task completion was requested at " +
-                                           loc_text(compl_loc))
-                              : "taskStart stays TRUE until the task completion is requested "
-                                "with robTaskCompl := TRUE;";
+                why = s.value
+                          ? (phase == Phase::kOff
+                                 ? "the system is not activated: call activateCollAvSystem; "
+                                   "first"
+                                 : "the task completion was requested at " + loc_text(compl_loc))
+                          : "taskStart stays TRUE until the task completion is requested "
+                            "with robTaskCompl := TRUE;";
                 break;
               case Flag::kRobTransReq:
                 why = "only the program sets robTransReq; wait on robTransAll instead";
@@ -1233,12 +1255,12 @@ class Parser {
         case StmtKind::kMoveAbsJ: {
           const std::string instr = stmt_kind_name(s.kind);
           if (phase == Phase::kActivating)
-            fail(s.loc, instr + " before the collision avoidance system is active: add "
-                                "WaitUntil taskStart; after activateCollAvSystem (" +
+            fail(s.loc, instr +
+                            " before the collision avoidance system is active: add "
+                            "WaitUntil taskStart; after activateCollAvSystem (" +
                             loc_text(activate_loc) + ")");
           if (pending_transition)
-            fail(s.loc, instr + " while the skill transition requested at " +
-                            loc_text(trans_loc) +
+            fail(s.loc, instr + " while the skill transition requested at " + loc_text(trans_loc) +
                             " is pending: add WaitUntil robTransAll; before it");
           if (phase == Phase::kOn && !skill_sent)
             fail(s.loc, "skill " + std::to_string(skill + 1) + " (constType at " +
@@ -1246,8 +1268,9 @@ class Parser {
                             ") has not been requested: add robTransReq := TRUE; WaitUntil "
                             "robTransAll; robTransAll := FALSE; before this move");
           if (phase == Phase::kDeactivating)
-            fail(s.loc, instr + " while the collision avoidance system is being deactivated "
-                                "(robTaskCompl at " +
+            fail(s.loc, instr +
+                            " while the collision avoidance system is being deactivated "
+                            "(robTaskCompl at " +
                             loc_text(compl_loc) +
                             "): add WaitUntil NOT taskStart; first, or use "
                             "deactivateCollAvSystem;");
@@ -1262,8 +1285,9 @@ class Parser {
                             " needs a move identifier shared with the other arm: " + instr +
                             " <target> \\ID:=10, ...;");
           if (!in_sync && s.move.sync_id >= 0)
-            fail(id_loc, "\\ID is for synchronised moves only, between SyncMoveOn and "
-                         "SyncMoveOff; remove it");
+            fail(id_loc,
+                 "\\ID is for synchronised moves only, between SyncMoveOn and "
+                 "SyncMoveOff; remove it");
           break;
         }
         case StmtKind::kSyncMoveOn: {
@@ -1309,12 +1333,14 @@ class Parser {
       fail(end, "PROC main ends before the activation of " + loc_text(activate_loc) +
                     " is answered: add WaitUntil taskStart;");
     if (phase == Phase::kOn)
-      fail(end, "PROC main ends with the collision avoidance system active: end the task with "
-                "robTaskCompl := TRUE; (section 4.4.5)");
+      fail(end,
+           "PROC main ends with the collision avoidance system active: end the task with "
+           "robTaskCompl := TRUE; (section 4.4.5)");
     if (phase == Phase::kOff && skill >= 0)
-      fail(p_.skills[0].loc, "constType is set but the collision avoidance system is never "
-                             "activated: add activateCollAvSystem; and WaitUntil taskStart; "
-                             "after it");
+      fail(p_.skills[0].loc,
+           "constType is set but the collision avoidance system is never "
+           "activated: add activateCollAvSystem; and WaitUntil taskStart; "
+           "after it");
     close_skill(static_cast<int>(p_.statements.size()));
   }
 
@@ -1327,7 +1353,9 @@ class Parser {
   std::vector<std::pair<int, SourceLoc>> id_locs_;
 };
 
-std::string module_label(const Program& p) { return p.module + " (" + p.file + ")"; }
+std::string module_label(const Program& p) {
+  return p.module + " (" + p.file + ")";
+}
 
 struct SyncEvent {
   const Statement* s;
@@ -1413,8 +1441,7 @@ Program parse_task_program(std::string_view source, const std::string& file) {
 
 Program load_task_program(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in)
-    throw TaskProgramError(path, {0, 0}, "cannot open the program file: check the path");
+  if (!in) throw TaskProgramError(path, {0, 0}, "cannot open the program file: check the path");
   std::ostringstream os;
   os << in.rdbuf();
   return parse_task_program(os.str(), path);
@@ -1450,9 +1477,9 @@ void check_task_set(const std::vector<Program>& programs) {
   for (std::size_t k = 0; k < n; ++k) {
     const Statement& sa = *ea[k].s;
     const Statement& sb = *eb[k].s;
-    const bool same = sa.kind == sb.kind &&
-                      iequals(a->syncidents[static_cast<std::size_t>(sa.syncident)].name,
-                              b->syncidents[static_cast<std::size_t>(sb.syncident)].name);
+    const bool same =
+        sa.kind == sb.kind && iequals(a->syncidents[static_cast<std::size_t>(sa.syncident)].name,
+                                      b->syncidents[static_cast<std::size_t>(sb.syncident)].name);
     if (!same)
       throw TaskProgramError(a->file, sa.loc,
                              event_text(*a, sa) + " meets " + event_text(*b, sb) + " in " +
@@ -1470,12 +1497,12 @@ void check_task_set(const std::vector<Program>& programs) {
     const std::size_t m = std::min(ma.size(), mb.size());
     for (std::size_t i = 0; i < m; ++i) {
       if (ma[i]->move.sync_id != mb[i]->move.sync_id)
-        throw TaskProgramError(
-            a->file, ma[i]->loc,
-            std::string(stmt_kind_name(ma[i]->kind)) + " \\ID:=" +
-                std::to_string(ma[i]->move.sync_id) + " pairs with \\ID:=" +
-                std::to_string(mb[i]->move.sync_id) + " in " + module_label(*b) + " at " +
-                loc_text(mb[i]->loc) + ": synchronised moves pair up in order with equal \\ID");
+        throw TaskProgramError(a->file, ma[i]->loc,
+                               std::string(stmt_kind_name(ma[i]->kind)) +
+                                   " \\ID:=" + std::to_string(ma[i]->move.sync_id) +
+                                   " pairs with \\ID:=" + std::to_string(mb[i]->move.sync_id) +
+                                   " in " + module_label(*b) + " at " + loc_text(mb[i]->loc) +
+                                   ": synchronised moves pair up in order with equal \\ID");
     }
     if (ma.size() != mb.size()) {
       const bool a_longer = ma.size() > mb.size();
@@ -1483,9 +1510,9 @@ void check_task_set(const std::vector<Program>& programs) {
       const Program& sp = a_longer ? *b : *a;
       const Statement& extra = a_longer ? *ma[m] : *mb[m];
       throw TaskProgramError(lp.file, extra.loc,
-                             std::string(stmt_kind_name(extra.kind)) + " \\ID:=" +
-                                 std::to_string(extra.move.sync_id) + " has no partner in " +
-                                 module_label(sp) +
+                             std::string(stmt_kind_name(extra.kind)) +
+                                 " \\ID:=" + std::to_string(extra.move.sync_id) +
+                                 " has no partner in " + module_label(sp) +
                                  ": both arms make the same number of synchronised moves");
     }
     // A dual-arm skill's relative-pose types must agree.

@@ -82,12 +82,12 @@ enum class StmtKind : std::uint8_t {
 
 /// Motion arguments of MoveL / MoveJ / MoveAbsJ.
 struct MoveArgs {
-  int target = -1;            ///< index into Program::robtargets (MoveL/MoveJ) or ::jointtargets
-  double speed_mmps = 0.0;    ///< vN: TCP speed N mm/s; 0 when vmax
-  bool vmax = false;          ///< vmax: the fastest the arm allows
-  double zone_mm = 0.0;       ///< zN: fly-by zone radius N mm; 0 when fine
-  bool fine = false;          ///< fine: stop point
-  int sync_id = -1;           ///< \ID:=n inside a SyncMoveOn block, else -1
+  int target = -1;          ///< index into Program::robtargets (MoveL/MoveJ) or ::jointtargets
+  double speed_mmps = 0.0;  ///< vN: TCP speed N mm/s; 0 when vmax
+  bool vmax = false;        ///< vmax: the fastest the arm allows
+  double zone_mm = 0.0;     ///< zN: fly-by zone radius N mm; 0 when fine
+  bool fine = false;        ///< fine: stop point
+  int sync_id = -1;         ///< \ID:=n inside a SyncMoveOn block, else -1
 };
 
 /// One statement of PROC main(), flat: the fields that apply to `kind` are set, the others
@@ -95,15 +95,15 @@ struct MoveArgs {
 struct Statement {
   StmtKind kind = StmtKind::kWaitTime;
   SourceLoc loc{};
-  int skill = -1;          ///< index into Program::skills of the skill it belongs to, -1 before any
-  ConstraintTypes types{};  ///< kConstType, kRelType
+  int skill = -1;  ///< index into Program::skills of the skill it belongs to, -1 before any
+  ConstraintTypes types{};       ///< kConstType, kRelType
   Flag flag = Flag::kTaskStart;  ///< kSetFlag, kWaitUntil
-  bool value = true;       ///< kSetFlag: the value; kWaitUntil: false when NOT <flag>
-  double wait_s = 0.0;     ///< kWaitTime
-  MoveArgs move{};         ///< kMoveL, kMoveJ, kMoveAbsJ
-  int syncident = -1;      ///< kSync*, kWaitSyncTask: index into Program::syncidents
-  int tasks = -1;          ///< kSyncMoveOn, kWaitSyncTask: index into Program::task_lists
-  bool in_sync = false;    ///< true for moves inside a SyncMoveOn ... SyncMoveOff block
+  bool value = true;             ///< kSetFlag: the value; kWaitUntil: false when NOT <flag>
+  double wait_s = 0.0;           ///< kWaitTime
+  MoveArgs move{};               ///< kMoveL, kMoveJ, kMoveAbsJ
+  int syncident = -1;            ///< kSync*, kWaitSyncTask: index into Program::syncidents
+  int tasks = -1;                ///< kSyncMoveOn, kWaitSyncTask: index into Program::task_lists
+  bool in_sync = false;          ///< true for moves inside a SyncMoveOn ... SyncMoveOff block
 };
 
 /// `CONST robtarget name := [[x, y, z], [q1, q2, q3, q4]];`, base frame, mm, unit quaternion
@@ -141,8 +141,8 @@ struct Skill {
   ConstraintTypes types{};
   bool has_rel = false;  ///< relType given (dual-arm skill, section 6.4)
   ConstraintTypes rel{};
-  SourceLoc rel_loc{};  ///< the relType assignment when has_rel
-  SourceLoc loc{};  ///< the constType assignment
+  SourceLoc rel_loc{};      ///< the relType assignment when has_rel
+  SourceLoc loc{};          ///< the constType assignment
   int first_statement = 0;  ///< index of the constType statement
   int end_statement = 0;    ///< one past the skill's last statement
   bool dual_arm = false;    ///< contains a SyncMoveOn ... SyncMoveOff block

@@ -80,11 +80,12 @@ TEST(TaskProgram, ThesisExampleProgramOfSection441ParsesAsWritten) {
   EXPECT_EQ(p.skills[1].types.cls[5], ConstraintClass::kSoft);
   EXPECT_EQ(p.skills[1].types.cls[0], ConstraintClass::kSkill);
   const std::vector<StmtKind> kinds = {
-      StmtKind::kConstType, StmtKind::kActivate,  StmtKind::kWaitUntil, StmtKind::kMoveL,
-      StmtKind::kConstType, StmtKind::kSetFlag,   StmtKind::kWaitUntil, StmtKind::kSetFlag,
+      StmtKind::kConstType, StmtKind::kActivate, StmtKind::kWaitUntil, StmtKind::kMoveL,
+      StmtKind::kConstType, StmtKind::kSetFlag,  StmtKind::kWaitUntil, StmtKind::kSetFlag,
       StmtKind::kMoveL,     StmtKind::kSetFlag};
   ASSERT_EQ(p.statements.size(), kinds.size());
-  for (std::size_t k = 0; k < kinds.size(); ++k) EXPECT_EQ(p.statements[k].kind, kinds[k]) << k;
+  for (std::size_t k = 0; k < kinds.size(); ++k)
+    EXPECT_EQ(p.statements[k].kind, kinds[k]) << k;
   EXPECT_EQ(p.statements[3].move.target, 0);
   EXPECT_EQ(p.statements[8].move.target, 1);
   EXPECT_EQ(p.statements[3].skill, 0);
@@ -220,8 +221,8 @@ TEST(TaskProgram, EachErrorKindPointsAtItsLineAndColumn) {
       {"missing ';' after no-argument instruction",
        wrap("constType := \"222111\";\nactivateCollAvSystem\nWaitUntil taskStart;\n"), 7, 21,
        "expected ';' after activateCollAvSystem"},
-      {"unknown instruction with suggestion", wrap(a + "MovL p1, v100, z10, tool0;\n" + end), 9,
-       1, "unknown instruction 'MovL'; did you mean MoveL?"},
+      {"unknown instruction with suggestion", wrap(a + "MovL p1, v100, z10, tool0;\n" + end), 9, 1,
+       "unknown instruction 'MovL'; did you mean MoveL?"},
       {"unknown instruction", wrap(a + "Frobnicate;\n" + end), 9, 1,
        "unknown instruction 'Frobnicate'; see docs/task-language.md"},
       {"routine instruction", wrap(a + "StopMove;\n" + end), 9, 1,
@@ -239,8 +240,8 @@ TEST(TaskProgram, EachErrorKindPointsAtItsLineAndColumn) {
       {"speed", wrap(a + "MoveL p1, v8000, z10, tool0;\n" + end), 9, 11, "or vmax"},
       {"zone", wrap(a + "MoveL p1, v100, z300, tool0;\n" + end), 9, 17, "or fine"},
       {"tool", wrap(a + "MoveL p1, v100, z10, tGripper;\n" + end), 9, 22, "write tool0"},
-      {"unknown optional argument", wrap(a + "MoveL p1 \\V:=100, v100, z10, tool0;\n" + end), 9,
-       11, "only \\ID:=n"},
+      {"unknown optional argument", wrap(a + "MoveL p1 \\V:=100, v100, z10, tool0;\n" + end), 9, 11,
+       "only \\ID:=n"},
       {"\\ID outside synchronised mode", wrap(a + "MoveL p1 \\ID:=10, v100, z10, tool0;\n" + end),
        9, 15, "for synchronised moves only"},
       // module structure
@@ -267,25 +268,24 @@ TEST(TaskProgram, EachErrorKindPointsAtItsLineAndColumn) {
       {"robtarget position arity",
        "MODULE T_ROB_L\n  CONST robtarget p := [[400, 200], [1, 0, 0, 0]];\n", 2, 25,
        "needs 3 numbers [x, y, z] in mm, found 2"},
-      {"robtarget components",
-       "MODULE T_ROB_L\n  CONST robtarget p := [[400, 200, 100]];\n", 2, 24, "found 1 components"},
+      {"robtarget components", "MODULE T_ROB_L\n  CONST robtarget p := [[400, 200, 100]];\n", 2, 24,
+       "found 1 components"},
       {"quaternion not unit",
        "MODULE T_ROB_L\n  CONST robtarget p := [[400, 200, 100], [1, 1, 0, 0]];\n", 2, 42,
        "not a unit quaternion"},
       {"jointtarget arity", "MODULE T_ROB_L\n  CONST jointtarget h := [[0, 0, 0, 0, 0, 0]];\n", 2,
        27, "needs 7 numbers"},
-      {"syncident must be VAR", "MODULE T_ROB_L\n  CONST syncident s;\n", 2, 3,
-       "declared VAR"},
-      {"tasks must be PERS", "MODULE T_ROB_L\n  VAR tasks t{2} := [[\"T_ROB_L\"], [\"T_ROB_R\"]];\n",
-       2, 3, "declared PERS"},
-      {"task not an arm",
-       "MODULE T_ROB_L\n  PERS tasks t{2} := [[\"T_ROB_L\"], [\"T_ROB_X\"]];\n", 2, 37,
-       "not an arm task"},
+      {"syncident must be VAR", "MODULE T_ROB_L\n  CONST syncident s;\n", 2, 3, "declared VAR"},
+      {"tasks must be PERS",
+       "MODULE T_ROB_L\n  VAR tasks t{2} := [[\"T_ROB_L\"], [\"T_ROB_R\"]];\n", 2, 3,
+       "declared PERS"},
+      {"task not an arm", "MODULE T_ROB_L\n  PERS tasks t{2} := [[\"T_ROB_L\"], [\"T_ROB_X\"]];\n",
+       2, 37, "not an arm task"},
       // names
       {"undeclared target", wrap(a + "MoveL p3, v100, z10, tool0;\n" + end), 9, 7,
        "undeclared target 'p3'; did you mean p1?"},
-      {"undeclared target, no suggestion", wrap(a + "MoveL farpoint, v100, z10, tool0;\n" + end),
-       9, 7, "declare it at module level"},
+      {"undeclared target, no suggestion", wrap(a + "MoveL farpoint, v100, z10, tool0;\n" + end), 9,
+       7, "declare it at module level"},
       {"target of the wrong type", wrap(a + "MoveJ home, v100, z10, tool0;\n" + end), 9, 7,
        "use MoveAbsJ home"},
       {"undeclared syncident", wrap(a + "SyncMoveOff s1;\n" + end), 9, 13,
@@ -298,12 +298,11 @@ TEST(TaskProgram, EachErrorKindPointsAtItsLineAndColumn) {
       // protocol
       {"constType never activated", wrap("constType := \"222111\";\nMoveL p1, v100, z10, tool0;\n"),
        6, 1, "never activated"},
-      {"activation without constType", wrap("activateCollAvSystem;\n"), 6, 1,
-       "assign constType"},
+      {"activation without constType", wrap("activateCollAvSystem;\n"), 6, 1, "assign constType"},
       {"activated twice", wrap(a + "activateCollAvSystem;\n" + end), 9, 1, "already activated"},
       {"move before active",
-       wrap("constType := \"222111\";\nactivateCollAvSystem;\nMoveL p1, v100, z10, tool0;\n"), 8,
-       1, "add WaitUntil taskStart;"},
+       wrap("constType := \"222111\";\nactivateCollAvSystem;\nMoveL p1, v100, z10, tool0;\n"), 8, 1,
+       "add WaitUntil taskStart;"},
       {"move of an unrequested skill",
        wrap(a + "constType := \"233333\";\nMoveL p1, v100, z10, tool0;\n" + end), 10, 1,
        "has not been requested"},
@@ -313,9 +312,8 @@ TEST(TaskProgram, EachErrorKindPointsAtItsLineAndColumn) {
        11, 1, "add WaitUntil robTransAll;"},
       {"transition without a new skill", wrap(a + "robTransReq := TRUE;\n" + end), 9, 1,
        "no new skill"},
-      {"transition before activation",
-       wrap("constType := \"222111\";\nrobTransReq := TRUE;\n"), 7, 1,
-       "needs the collision avoidance system active"},
+      {"transition before activation", wrap("constType := \"222111\";\nrobTransReq := TRUE;\n"), 7,
+       1, "needs the collision avoidance system active"},
       {"robTransAll not reset",
        wrap(a +
             "constType := \"233333\";\nrobTransReq := TRUE;\nWaitUntil robTransAll;\n"
@@ -376,7 +374,8 @@ TEST(TaskProgram, EachErrorKindPointsAtItsLineAndColumn) {
        "  PROC main()\n    WaitSyncTask s, t;\n  ENDPROC\nENDMODULE\n",
        5, 21, "must name both arm tasks"},
   };
-  for (const auto& c : cases) expect_error(c);
+  for (const auto& c : cases)
+    expect_error(c);
 }
 
 // ---- shipped programs
@@ -465,9 +464,9 @@ TEST(ShippedTasks, TrayPickAndPlaceSynchronisesTheArmsForTheLift) {
   for (std::size_t k = 0; k < l.statements.size(); ++k) {
     if (!l.statements[k].in_sync) continue;
     std::size_t j = 0;
-    while (j < r.statements.size() &&
-           !(r.statements[j].in_sync &&
-             r.statements[j].move.sync_id == l.statements[k].move.sync_id))
+    while (
+        j < r.statements.size() &&
+        !(r.statements[j].in_sync && r.statements[j].move.sync_id == l.statements[k].move.sync_id))
       ++j;
     ASSERT_LT(j, r.statements.size());
     const auto& pl = l.robtargets[static_cast<std::size_t>(l.statements[k].move.target)].pos_mm;
@@ -475,7 +474,8 @@ TEST(ShippedTasks, TrayPickAndPlaceSynchronisesTheArmsForTheLift) {
     rel.push_back({pr[0] - pl[0], pr[1] - pl[1], pr[2] - pl[2]});
   }
   ASSERT_EQ(rel.size(), 3u);
-  for (const auto& d : rel) EXPECT_EQ(d, rel.front());
+  for (const auto& d : rel)
+    EXPECT_EQ(d, rel.front());
 }
 
 // ---- checks across the two arms' programs
@@ -505,8 +505,8 @@ const std::string kSyncMoves =
     "    MoveL b \\ID:=20, v50, fine, tool0;\n"
     "    SyncMoveOff s_off;\n";
 
-void expect_set_error(const std::string& left, const std::string& right, const char* file,
-                      int line, int col, const char* contains) {
+void expect_set_error(const std::string& left, const std::string& right, const char* file, int line,
+                      int col, const char* contains) {
   SCOPED_TRACE(contains);
   const Program l = parse_task_program(left, "l.mod");
   const Program r = parse_task_program(right, "r.mod");
@@ -561,8 +561,7 @@ TEST(TaskSet, SynchronisingWithAMissingArmIsReported) {
     ADD_FAILURE() << "no error";
   } catch (const TaskProgramError& e) {
     EXPECT_EQ(e.loc().line, 12);
-    EXPECT_NE(e.message().find("no program for T_ROB_R is given"), std::string::npos)
-        << e.what();
+    EXPECT_NE(e.message().find("no program for T_ROB_R is given"), std::string::npos) << e.what();
   }
 }
 
