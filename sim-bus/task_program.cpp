@@ -465,14 +465,15 @@ class Parser {
     declared_.push_back({name.text, name.loc});
   }
 
-  Value parse_value() {
+  Value parse_value(int depth = 0) {
     Value v;
     v.loc = cur().loc;
+    if (depth > 4) fail(v.loc, "the value is nested too deeply; targets nest two levels");
     if (accept(Tok::kLBracket)) {
       v.kind = Value::Kind::kList;
       if (cur().kind != Tok::kRBracket) {
         for (;;) {
-          v.items.push_back(parse_value());
+          v.items.push_back(parse_value(depth + 1));
           if (accept(Tok::kComma)) continue;
           if (cur().kind == Tok::kRBracket) break;
           fail(cur().loc, "expected ',' or ']' in the value, found " + describe(cur()));
@@ -1227,8 +1228,11 @@ class Parser {
               case Flag::kRobTransAll:
                 why = s.value ? "no skill transition is requested: set robTransReq := TRUE; "
                                 "first"
-                              : "a pending transition sets robTransAll; reset it with "
-                                "robTransAll := FALSE; instead";
+                              : (pending_transition
+                                     ? "the pending transition sets robTransAll; wait on "
+                                       "robTransAll instead"
+                                     : "robTransAll stays TRUE until the program resets it "
+                                       "with robTransAll := FALSE;");
                 break;
               case Flag::kRobTaskCompl:
                 why = "only the program sets robTaskCompl";

@@ -4,7 +4,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
+#include <cstdint>
+#include <fstream>
+#include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -268,6 +273,8 @@ TEST(TaskProgram, EachErrorKindPointsAtItsLineAndColumn) {
       {"robtarget position arity",
        "MODULE T_ROB_L\n  CONST robtarget p := [[400, 200], [1, 0, 0, 0]];\n", 2, 25,
        "needs 3 numbers [x, y, z] in mm, found 2"},
+      {"value nested too deeply", "MODULE T_ROB_L\n  CONST robtarget p := [[[[[[1]]]]]];\n", 2, 29,
+       "nested too deeply"},
       {"robtarget components", "MODULE T_ROB_L\n  CONST robtarget p := [[400, 200, 100]];\n", 2, 24,
        "found 1 components"},
       {"quaternion not unit",
@@ -322,6 +329,12 @@ TEST(TaskProgram, EachErrorKindPointsAtItsLineAndColumn) {
        13, 1, "reset it first with robTransAll := FALSE;"},
       {"wait that can never end", wrap(a + "WaitUntil robTransAll;\n" + end), 9, 1,
        "can never end: no skill transition is requested"},
+      {"wait racing with a pending transition",
+       wrap(a + "constType := \"233333\";\nrobTransReq := TRUE;\nWaitUntil NOT robTransAll;\n" +
+            end),
+       11, 1, "wait on robTransAll instead"},
+      {"wait on robTransReq", wrap(a + "WaitUntil robTransReq;\n" + end), 9, 1,
+       "only the program sets robTransReq"},
       {"wait on taskStart before activation", wrap("WaitUntil taskStart;\n"), 6, 1,
        "can never end"},
       {"program sets taskStart", wrap(a + "taskStart := TRUE;\n" + end), 9, 1,
@@ -562,6 +575,58 @@ TEST(TaskSet, SynchronisingWithAMissingArmIsReported) {
   } catch (const TaskProgramError& e) {
     EXPECT_EQ(e.loc().line, 12);
     EXPECT_NE(e.message().find("no program for T_ROB_R is given"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TaskProgram, MutatedProgramsFailOnlyWithALocatedError) {
+  // GIVEN the shipped programs with seeded random edits (byte flips, deletions, insertions of
+  // punctuation, truncation) WHEN parsed THEN each parses or throws TaskProgramError at a
+  // position inside the file, never anything else.
+  const std::vector<std::string> names = {"palletising.mod", "estop_button.mod", "tray_left.mod",
+                                          "tray_right.mod"};
+  const char kInsert[] = "[];,:=\\\"!{}()-+.eE9xZ \n";
+  for (const auto& name : names) {
+    std::string text;
+    {
+      std::ifstream in(std::string(TCSS_SOURCE_DIR) + "/tasks/" + name, std::ios::binary);
+      std::ostringstream os;
+      os << in.rdbuf();
+      text = os.str();
+    }
+    ASSERT_FALSE(text.empty());
+    const int lines = static_cast<int>(std::count(text.begin(), text.end(), '\n')) + 1;
+    for (std::uint32_t seed = 1; seed <= 300; ++seed) {
+      std::mt19937 rng(seed);
+      std::string m = text;
+      const int edits = 1 + static_cast<int>(rng() % 4);
+      for (int e = 0; e < edits && !m.empty(); ++e) {
+        const std::size_t at = rng() % m.size();
+        switch (rng() % 4) {
+          case 0:
+            m[at] = static_cast<char>(rng() % 256);
+            break;
+          case 1:
+            m.erase(at, 1 + rng() % 8);
+            break;
+          case 2:
+            m.insert(at, 1, kInsert[rng() % (sizeof(kInsert) - 1)]);
+            break;
+          default:
+            m.resize(at);
+            break;
+        }
+      }
+      try {
+        (void)parse_task_program(m, name);
+      } catch (const TaskProgramError& e) {
+        ASSERT_GE(e.loc().line, 1) << "seed " << seed << ": " << e.what();
+        ASSERT_LE(e.loc().line, lines + 1) << "seed " << seed << ": " << e.what();
+        ASSERT_GE(e.loc().col, 1) << "seed " << seed << ": " << e.what();
+        ASSERT_FALSE(e.message().empty()) << "seed " << seed;
+      } catch (const std::exception& e) {
+        FAIL() << name << " seed " << seed << ": unexpected exception " << e.what();
+      }
+    }
   }
 }
 
