@@ -75,9 +75,15 @@ void free(void* p) {
 }
 }
 #define TCSS_COUNTED_MALLOC(n) malloc(n)
+#define TCSS_COUNTED_FREE(p) free(p)
 #else
 #define TCSS_COUNTED_MALLOC(n) \
   (tcss::test::g_allocs.fetch_add(1, std::memory_order_relaxed), std::malloc(n))
+#define TCSS_COUNTED_FREE(p)                                                         \
+  do {                                                                               \
+    if ((p) != nullptr) tcss::test::g_frees.fetch_add(1, std::memory_order_relaxed); \
+    std::free(p);                                                                    \
+  } while (0)
 #endif
 
 void* operator new(std::size_t n) {
@@ -105,26 +111,26 @@ void* operator new[](std::size_t n, std::align_val_t a) {
   return operator new(n, a);
 }
 void operator delete(void* p, std::align_val_t) noexcept {
-  std::free(p);
+  TCSS_COUNTED_FREE(p);
 }
 void operator delete[](void* p, std::align_val_t) noexcept {
-  std::free(p);
+  TCSS_COUNTED_FREE(p);
 }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
-  std::free(p);
+  TCSS_COUNTED_FREE(p);
 }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
-  std::free(p);
+  TCSS_COUNTED_FREE(p);
 }
 void operator delete(void* p) noexcept {
-  std::free(p);
+  TCSS_COUNTED_FREE(p);
 }
 void operator delete[](void* p) noexcept {
-  std::free(p);
+  TCSS_COUNTED_FREE(p);
 }
 void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
+  TCSS_COUNTED_FREE(p);
 }
 void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
+  TCSS_COUNTED_FREE(p);
 }
