@@ -225,8 +225,116 @@ SwivelPoints parse_swivel(const toml::table& t, const std::string& what) {
   return s;
 }
 
-void parse_arm(const toml::table& t, const std::string& what, ArmModel& arm) {
-  check_keys(t, {"name", "base", "tcp", "swivel", "joint", "spot"}, what);
+// Every (board, spot) pair is wired once, and each board sits on one arm's shell.
+struct SpotWiring {
+  std::array<int, 32> board_arm;
+  std::array<std::array<bool, 16>, 32> used{};
+  SpotWiring() { board_arm.fill(-1); }
+};
+
+int integer_key(const toml::table& t, const char* key, const std::string& what, int lo, int hi) {
+  const toml::node& node = require(t, key, what, "<integer>");
+  const auto* i = node.as_integer();
+  if (i == nullptr || i->get() < lo || i->get() > hi) {
+    fail(node.source(), what + " '" + key + "' must be an integer from " + std::to_string(lo) +
+                            " to " + std::to_string(hi));
+  }
+  return static_cast<int>(i->get());
+}
+
+void add_spot(ArmModel& arm, int arm_index, SpotWiring& wiring, const SpotModel& spot,
+              const toml::node& where, const std::string& what) {
+  int& owner = wiring.board_arm[static_cast<std::size_t>(spot.board)];
+  if (owner >= 0 && owner != arm_index) {
+    fail(where.source(), what + ": sensor board " + std::to_string(spot.board) +
+                             " already has spots on the other arm; a board sits on one arm");
+  }
+  owner = arm_index;
+  bool& u = wiring.used[static_cast<std::size_t>(spot.board)][static_cast<std::size_t>(spot.index)];
+  if (u) {
+    fail(where.source(), what + ": spot " + std::to_string(spot.index) + " of sensor board " +
+                             std::to_string(spot.board) +
+                             " is defined twice; give every spot its own board and index");
+  }
+  u = true;
+  if (arm.spot_count == kMaxSpotsPerArm) {
+    fail(where.source(),
+         what + " gives the arm more than " + std::to_string(kMaxSpotsPerArm) + " spots");
+  }
+  arm.spots[static_cast<std::size_t>(arm.spot_count++)] = spot;
+}
+
+/// The vector from link i's frame origin to its end (the next joint's origin, or the TCP).
+Vec3 link_end_in_link_frame(const ArmModel& arm, int link) {
+  return link + 1 < kJoints
+             ? arm.joints[static_cast<std::size_t>(link) + 1].T_parent_joint.translation()
+             : arm.T_last_tcp.translation();
+}
+
+// [[arm.spot]]: one spot, its pose on a link given directly.
+void parse_spot(const toml::table& t, const std::string& what, ArmModel& arm, int arm_index,
+                SpotWiring& wiring) {
+  check_keys(t, {"link", "board", "index", "pose"}, what);
+  SpotModel s;
+  s.link = integer_key(t, "link", what, 1, kLinks) - 1;
+  s.board = integer_key(t, "board", what, 0, 31);
+  s.index = integer_key(t, "index", what, 0, 15);
+  s.T_link_spot =
+      pose(require(t, "pose", what, "{ xyz_m = [x, y, z], rpy_rad = [r, p, y] }"), what + " pose");
+  add_spot(arm, arm_index, wiring, s, t, what);
+}
+
+// [[arm.ring]]: a ring of equally spaced spots around a link, as the sizing rule of eq. (5.21)
+// lays them out; each spot looks radially outward.
+void parse_ring(const toml::table& t, const std::string& what, ArmModel& arm, int arm_index,
+                SpotWiring& wiring) {
+  check_keys(t, {"link", "board", "first_index", "count", "at", "radius_m", "phase_rad"}, what);
+  const int link = integer_key(t, "link", what, 1, kLinks) - 1;
+  const int board = integer_key(t, "board", what, 0, 31);
+  const int first = integer_key(t, "first_index", what, 0, 15);
+  const int count = integer_key(t, "count", what, 1, 16);
+  if (first + count > 16) {
+    fail(t.source(), what + " uses spot numbers " + std::to_string(first) + ".." +
+                         std::to_string(first + count - 1) + "; a board has spots 0..15");
+  }
+  const toml::node& at_node = require(t, "at", what, "<0..1, fraction along the link>");
+  const double at = finite_number(at_node, what + " 'at'");
+  if (at < 0.0 || at > 1.0) fail(at_node.source(), what + " 'at' must be between 0 and 1");
+  const toml::node& r_node = require(t, "radius_m", what, "<metres, the shell radius>");
+  const double radius = finite_number(r_node, what + " 'radius_m'");
+  if (!(radius > 0.0) || radius > kMaxRadiusMetres) {
+    fail(r_node.source(), what + " radius_m must be positive and at most 0.5 m");
+  }
+  const double phase = number_key(t, "phase_rad", what, "<radians>");
+  const Vec3 end = link_end_in_link_frame(arm, link);
+  if (end.norm() < 1e-3) {
+    fail(t.source(), what + ": link " + std::to_string(link + 1) +
+                         " is shorter than 1 mm, so a ring has no axis; use another link or "
+                         "[[arm.spot]] entries");
+  }
+  const Vec3 axis = end.normalized();
+  const Vec3 u = axis.unitOrthogonal();
+  const Vec3 v = axis.cross(u);
+  for (int k = 0; k < count; ++k) {
+    const double phi = phase + 2.0 * 3.14159265358979323846 * k / count;
+    const Vec3 beam = std::cos(phi) * u + std::sin(phi) * v;
+    SpotModel s;
+    s.link = link;
+    s.board = board;
+    s.index = first + k;
+    Mat3 R;
+    R.col(2) = beam;  // the beam is the spot's z axis (eq. 5.22)
+    R.col(0) = axis;
+    R.col(1) = beam.cross(axis);
+    s.T_link_spot.linear() = R;
+    s.T_link_spot.translation() = at * end + radius * beam;
+    add_spot(arm, arm_index, wiring, s, t, what);
+  }
+}
+
+void parse_arm(const toml::table& t, const std::string& what, ArmModel& arm, int arm_index,
+               SpotWiring& wiring) {
+  check_keys(t, {"name", "base", "tcp", "swivel", "joint", "spot", "ring"}, what);
   arm.T_world_base = pose(require(t, "base", what, "{ xyz_m = [x, y, z], rpy_rad = [r, p, y] }"),
                           "arm '" + arm.name + "' base");
   arm.T_last_tcp = pose(require(t, "tcp", what, "{ xyz_m = [x, y, z], rpy_rad = [r, p, y] }"),
@@ -251,12 +359,22 @@ void parse_arm(const toml::table& t, const std::string& what, ArmModel& arm) {
     arm.joints[i] = parse_joint(*joints->get(i)->as_table(), jwhat, arm.link_radius_m[i]);
   }
 
-  // [[arm.spot]]: reserved for the sensor spot layout (a later format extension); accepted as
-  // tables and otherwise ignored here.
-  if (const toml::node* spots = t.get("spot")) {
-    const toml::array* arr = spots->as_array();
+  // The sensor spot layout: [[arm.ring]] rings and [[arm.spot]] single spots, in file order.
+  arm.spot_count = 0;
+  for (const char* key : {"ring", "spot"}) {
+    const toml::node* node = t.get(key);
+    if (node == nullptr) continue;
+    const toml::array* arr = node->as_array();
     if (arr == nullptr || !arr->is_array_of_tables()) {
-      fail(spots->source(), what + " 'spot' is reserved for [[arm.spot]] tables");
+      fail(node->source(), what + " '" + key + "' must be [[arm." + key + "]] tables");
+    }
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      const std::string swhat = "arm '" + arm.name + "' " + key + " " + std::to_string(i + 1);
+      if (key[0] == 'r') {
+        parse_ring(*arr->get(i)->as_table(), swhat, arm, arm_index, wiring);
+      } else {
+        parse_spot(*arr->get(i)->as_table(), swhat, arm, arm_index, wiring);
+      }
     }
   }
 }
@@ -281,6 +399,7 @@ void parse_root(const toml::table& root, RobotModel& model) {
                                  "\"left\" and \"right\"");
   }
   std::array<bool, kArms> seen{};
+  SpotWiring wiring;
   for (std::size_t i = 0; i < arms->size(); ++i) {
     const toml::table& t = *arms->get(i)->as_table();
     const std::string what = "[[arm]] number " + std::to_string(i + 1);
@@ -302,7 +421,7 @@ void parse_root(const toml::table& root, RobotModel& model) {
     seen[index] = true;
     ArmModel& arm = model.arms[index];
     arm.name = name->get();
-    parse_arm(t, "arm '" + arm.name + "'", arm);
+    parse_arm(t, "arm '" + arm.name + "'", arm, static_cast<int>(index), wiring);
   }
 }
 

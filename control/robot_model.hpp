@@ -43,6 +43,18 @@ struct SwivelPoints {
 
 /// One 7-DoF arm. Link i (0-based) runs from the origin of joint i's frame to the origin of
 /// joint i+1's frame; the last link runs from joint 7's origin to the TCP.
+/// One infrared distance spot of the sensor shells (thesis, section 5.3.2): fixed to a link,
+/// its beam along its own z axis (eq. 5.22), wired as spot `index` of sensor board `board`.
+struct SpotModel {
+  int link = 0;   ///< 0-based link index (link i runs from joint i's frame to joint i+1's)
+  int board = 0;  ///< sensor board number on the sensor bus (0..31)
+  int index = 0;  ///< spot number on that board (0..15)
+  /// T_k^{DH,i} of eq. (5.23): from the frame of joint `link` (after its rotation) to the spot.
+  Eigen::Isometry3d T_link_spot = Eigen::Isometry3d::Identity();
+};
+
+inline constexpr int kMaxSpotsPerArm = 64;
+
 struct ArmModel {
   std::string name;  ///< "left" or "right"
   Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
@@ -51,6 +63,8 @@ struct ArmModel {
   Eigen::Isometry3d T_last_tcp = Eigen::Isometry3d::Identity();
   std::array<double, kLinks> link_radius_m{};
   SwivelPoints swivel{};
+  std::array<SpotModel, kMaxSpotsPerArm> spots{};
+  int spot_count = 0;
 };
 
 /// The whole robot: arms indexed by Arm (left = 0, right = 1).

@@ -2,6 +2,8 @@
 // files with file:line:col and a sentence.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <fstream>
 #include <numbers>
@@ -75,12 +77,77 @@ TEST(RobotModel, GivenCompactValidFileWhenLoadedFromStringThenOk) {
   EXPECT_NEAR(model.arm(Arm::kRight).T_last_tcp.translation().z(), 0.05, 1e-12);
 }
 
-TEST(RobotModel, GivenReservedSpotTablesWhenLoadedThenAcceptedAndIgnored) {
+TEST(SpotLayout, GivenASpotTableWhenLoadedThenItsLinkBoardAndPoseAreKept) {
   std::string text = read_text(kData + "valid_compact.toml");
+  text +=
+      "\n[[arm.spot]]\nlink = 3\nboard = 1\nindex = 4\n"
+      "pose = { xyz_m = [0.01, 0.02, 0.03], rpy_rad = [0.0, 0.0, 1.5707963267948966] }\n";
+  RobotModel model;
+  const ModelLoadResult r = load_robot_model_string(text, "spot.toml", model);
+  ASSERT_TRUE(r.ok()) << r.message();
+  const ArmModel& arm = model.arm(Arm::kRight);
+  ASSERT_EQ(arm.spot_count, 1);
+  EXPECT_EQ(arm.spots[0].link, 2);
+  EXPECT_EQ(arm.spots[0].board, 1);
+  EXPECT_EQ(arm.spots[0].index, 4);
+  EXPECT_TRUE(arm.spots[0].T_link_spot.translation().isApprox(Vec3(0.01, 0.02, 0.03)));
+  EXPECT_TRUE((arm.spots[0].T_link_spot.linear() * Vec3::UnitX()).isApprox(Vec3::UnitY(), 1e-12));
+}
+
+TEST(SpotLayout, GivenASpotWithoutIndexThenRejectedAtItsLine) {
+  std::string text = read_text(kData + "valid_compact.toml");
+  const auto lines_before = std::count(text.begin(), text.end(), '\n');
   text += "\n[[arm.spot]]\nboard = 1\nlink = 3\n";
   RobotModel model;
   const ModelLoadResult r = load_robot_model_string(text, "spot.toml", model);
-  EXPECT_TRUE(r.ok()) << r.message();
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.line, static_cast<std::uint32_t>(lines_before + 2)) << r.message();
+  EXPECT_NE(r.message().find("has no 'index'"), std::string::npos) << r.message();
+}
+
+TEST(SpotLayout, DuplicateSpotsAndBoardsOnBothArmsAreRejected) {
+  const std::string base = read_text(kData + "valid_compact.toml");
+  const std::string spot =
+      "\n[[arm.spot]]\nlink = 3\nboard = 1\nindex = 4\n"
+      "pose = { xyz_m = [0.0, 0.0, 0.0], rpy_rad = [0.0, 0.0, 0.0] }\n";
+  RobotModel model;
+  ModelLoadResult r = load_robot_model_string(base + spot + spot, "dup.toml", model);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("defined twice"), std::string::npos) << r.message();
+  EXPECT_GT(r.line, 0u);
+}
+
+TEST(SpotLayout, GivenTheDefaultModelThenRingsFollowTable51OnBothArms) {
+  RobotModel model;
+  const ModelLoadResult r =
+      load_robot_model_file(std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml", model);
+  ASSERT_TRUE(r.ok()) << r.message();
+  for (int a = 0; a < kArms; ++a) {
+    const ArmModel& arm = model.arms[static_cast<std::size_t>(a)];
+    ASSERT_EQ(arm.spot_count, 24);  // upper arm 8 x 2, forearm 8 x 1
+    int upper = 0;
+    for (int k = 0; k < arm.spot_count; ++k) {
+      const SpotModel& s = arm.spots[static_cast<std::size_t>(k)];
+      EXPECT_EQ(s.board, 2 * a + (s.link == 1 ? 0 : 1));
+      if (s.link == 1) ++upper;
+      // The beam (z) is perpendicular to the link and points away from its axis, and the spot
+      // sits on the shell, outside the link's capsule.
+      const Vec3 end =
+          s.link + 1 < kJoints
+              ? arm.joints[static_cast<std::size_t>(s.link) + 1].T_parent_joint.translation()
+              : arm.T_last_tcp.translation();
+      const Vec3 axis = end.normalized();
+      const Vec3 z = s.T_link_spot.linear().col(2);
+      const Vec3 p = s.T_link_spot.translation();
+      EXPECT_NEAR(z.dot(axis), 0.0, 1e-12);
+      const Vec3 radial = p - p.dot(axis) * axis;
+      EXPECT_GT(radial.dot(z), 0.0);
+      EXPECT_GE(radial.norm(), arm.link_radius_m[static_cast<std::size_t>(s.link)]);
+      EXPECT_TRUE((s.T_link_spot.linear().transpose() * s.T_link_spot.linear())
+                      .isApprox(Mat3::Identity(), 1e-12));
+    }
+    EXPECT_EQ(upper, 16);
+  }
 }
 
 TEST(RobotModel, GivenMissingFileWhenLoadedThenUnreadableAndModelUntouched) {
