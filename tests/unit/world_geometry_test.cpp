@@ -98,7 +98,8 @@ TEST(SpotModel, RangeLimitsCodesNoiseAndPeriod) {
   }
   // Deterministic: the same seed gives the same readings.
   Rng a(7), b(7);
-  for (int i = 0; i < 100; ++i) EXPECT_EQ(spot_reading(0.3, p, a), spot_reading(0.3, p, b));
+  for (int i = 0; i < 100; ++i)
+    EXPECT_EQ(spot_reading(0.3, p, a), spot_reading(0.3, p, b));
 }
 
 }  // namespace

@@ -1,0 +1,80 @@
+#include "control/obstacle_filter.hpp"
+
+#include <ccd/ccd.h>
+
+#include <cmath>
+
+namespace tcss::control {
+namespace {
+
+struct SphereShape {
+  Vec3 c;
+  double r;
+};
+struct CapsuleShape {
+  Vec3 a, b;
+  double r;
+};
+
+Vec3 to_vec(const ccd_vec3_t* v) noexcept { return {v->v[0], v->v[1], v->v[2]}; }
+void from_vec(const Vec3& p, ccd_vec3_t* v) noexcept { ccdVec3Set(v, p.x(), p.y(), p.z()); }
+
+Vec3 unit_or_x(const Vec3& d) noexcept {
+  const double n = d.norm();
+  return n > 1e-15 ? Vec3(d / n) : Vec3::UnitX();
+}
+
+// Support functions: the body's farthest point in direction `dir`.
+void support_sphere(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) {
+  const auto* s = static_cast<const SphereShape*>(obj);
+  from_vec(s->c + s->r * unit_or_x(to_vec(dir)), out);
+}
+void support_capsule(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) {
+  const auto* c = static_cast<const CapsuleShape*>(obj);
+  const Vec3 d = to_vec(dir);
+  const Vec3 end = d.dot(c->b - c->a) >= 0.0 ? c->b : c->a;
+  from_vec(end + c->r * unit_or_x(d), out);
+}
+void support_box(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) {
+  const auto* b = static_cast<const FixtureBox*>(obj);
+  const Vec3 d_local = b->T_world_box.linear().transpose() * to_vec(dir);
+  Vec3 corner;
+  for (int i = 0; i < 3; ++i) corner[i] = d_local[i] >= 0.0 ? b->half_extents_m[i] : -b->half_extents_m[i];
+  from_vec(b->T_world_box * corner, out);
+}
+
+bool intersects(const SphereShape& s, const void* body, ccd_support_fn support) noexcept {
+  ccd_t ccd;
+  CCD_INIT(&ccd);
+  ccd.support1 = support_sphere;
+  ccd.support2 = support;
+  ccd.max_iterations = 64;
+  return ccdGJKIntersect(&s, body, &ccd) != 0;
+}
+
+}  // namespace
+
+PointVerdict classify_point(const Vec3& r_o_m, const std::array<ArmKinematics, kArms>& arms,
+                            const WorkCell& cell, double tolerance_m) noexcept {
+  const SphereShape probe{r_o_m, tolerance_m > 0.0 ? tolerance_m : 1e-6};
+  // Broad phase: a bounding sphere per body rejects the far ones at the cost of one distance;
+  // libccd's GJK decides for the bodies that pass it.
+  for (const ArmKinematics& arm : arms) {
+    for (const LinkSegment& l : arm.links) {
+      const Vec3 mid = 0.5 * (l.r_start_m + l.r_end_m);
+      const double bound = 0.5 * (l.r_end_m - l.r_start_m).norm() + l.radius_m + probe.r;
+      if ((r_o_m - mid).squaredNorm() > bound * bound) continue;
+      const CapsuleShape cap{l.r_start_m, l.r_end_m, l.radius_m};
+      if (intersects(probe, &cap, support_capsule)) return PointVerdict::kOwnArm;
+    }
+  }
+  for (int i = 0; i < cell.box_count && i < kMaxFixtures; ++i) {
+    const FixtureBox& box = cell.boxes[static_cast<std::size_t>(i)];
+    const double bound = box.half_extents_m.norm() + probe.r;
+    if ((r_o_m - box.T_world_box.translation()).squaredNorm() > bound * bound) continue;
+    if (intersects(probe, &box, support_box)) return PointVerdict::kFixture;
+  }
+  return PointVerdict::kUnknownObstacle;
+}
+
+}  // namespace tcss::control

@@ -1,0 +1,78 @@
+// Sensing for one tick: decode 48 sensor-board frames (96 spot readings), reconstruct each
+// obstacle point from the arm pose (eqs. 5.22-5.23) and classify it against both arms' capsules
+// and the work cell with libccd (known-obstacle filtering).
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "control/kinematics.hpp"
+#include "control/obstacle_filter.hpp"
+#include "control/robot_model.hpp"
+#include "control/sensor_geometry.hpp"
+#include "drivers/ir_board/ir_boards_rx.hpp"
+
+namespace {
+
+using namespace tcss;
+
+void BM_SensingTick96Spots(benchmark::State& state) {
+  control::RobotModel model;
+  if (!control::load_robot_model_file(std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml",
+                                      model)
+           .ok()) {
+    state.SkipWithError("cannot load the robot model");
+    return;
+  }
+  std::array<control::JointVec, 2> q{};
+  std::array<control::JointVec, 2> qd{};
+  q[0] << 0.0, -1.2, 0.8, 0.3, 0.0, 0.6, 0.0;
+  q[1] << 0.0, -1.2, -0.8, 0.3, 0.0, 0.6, 0.0;
+  qd[0].setZero();
+  qd[1].setZero();
+  std::array<control::ArmKinematics, 2> arms{};
+  (void)control::compute_robot_kinematics(model, q, qd, arms);
+  control::WorkCell cell{};
+  cell.boxes[0].T_world_box.translation() = control::Vec3(0.45, 0, -0.05);
+  cell.boxes[0].half_extents_m = control::Vec3(0.3, 0.6, 0.02);
+  cell.box_count = 1;
+  // 4 boards of 16 spots and 4 of 8: 96 spots; frames pre-encoded with rising counters.
+  std::array<std::uint8_t, drivers::ir_board::kMaxBoards> spots{};
+  for (int b = 0; b < 8; ++b) spots[static_cast<std::size_t>(b)] = 16;
+  std::vector<hal::CanFrame> frames;
+  std::uint8_t counter[8] = {};
+  for (int n = 0; n < 48; ++n) {
+    drivers::ir_board::ReadingFrame r;
+    r.board = static_cast<std::uint8_t>(n % 8);
+    r.counter = counter[r.board]++ & 15;
+    r.count = 2;
+    r.reading[0] = {static_cast<std::uint8_t>((n / 8) * 2), static_cast<std::uint16_t>(200 + n)};
+    r.reading[1] = {static_cast<std::uint8_t>((n / 8) * 2 + 1), static_cast<std::uint16_t>(300 + n)};
+    hal::CanFrame f;
+    (void)drivers::ir_board::encode_reading(r, f);
+    frames.push_back(f);
+  }
+  std::array<std::array<Eigen::Isometry3d, control::kLinks>, 2> T{};
+  for (int a = 0; a < 2; ++a) (void)control::compute_link_frames(model.arms[a], q[a], T[a]);
+  int kept = 0;
+  for (auto _ : state) {
+    drivers::ir_board::IrBoardsRx rx(spots);  // fresh counters each tick: every frame valid
+    for (const auto& f : frames) rx.on_frame(f);
+    for (int i = 0; i < rx.readings(); ++i) {
+      const auto& tr = rx.reading(i);
+      const int arm = tr.board % 2;
+      const auto& sp = model.arms[arm].spots[static_cast<std::size_t>(tr.r.spot % 24)];
+      const Eigen::Matrix4d Tws = (T[arm][sp.link] * sp.T_link_spot).matrix();
+      const control::Vec3 p = control::reconstruct_obstacle(
+          Eigen::Matrix4d::Identity(), Eigen::Matrix4d::Identity(), Tws, tr.r.distance * 1e-3);
+      kept += control::classify_point(p, arms, cell, control::kDefaultFilterToleranceM) ==
+              control::PointVerdict::kUnknownObstacle;
+    }
+    benchmark::DoNotOptimize(kept);
+  }
+  state.counters["points"] = 96;
+}
+BENCHMARK(BM_SensingTick96Spots);
+
+}  // namespace
+
+BENCHMARK_MAIN();

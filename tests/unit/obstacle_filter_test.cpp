@@ -1,0 +1,108 @@
+// Known-obstacle filtering: points on the robot's own capsules or on a fixture are explained and
+// discarded, points elsewhere are kept; the libccd verdict agrees with exact distances.
+#include "control/obstacle_filter.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "alloc_counter.hpp"
+#include "control/kinematics.hpp"
+#include "control/robot_model.hpp"
+
+namespace {
+
+using namespace tcss::control;
+
+struct Filter : ::testing::Test {
+  void SetUp() override {
+    const auto r =
+        load_robot_model_file(std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml", model);
+    ASSERT_TRUE(r.ok()) << r.message();
+    std::array<JointVec, kArms> q{};
+    std::array<JointVec, kArms> qd{};
+    q[0] << 0.0, -1.2, 0.8, 0.3, 0.0, 0.6, 0.0;
+    q[1] << 0.0, -1.2, -0.8, 0.3, 0.0, 0.6, 0.0;
+    qd[0].setZero();
+    qd[1].setZero();
+    (void)compute_robot_kinematics(model, q, qd, arms);
+    FixtureBox table;
+    table.T_world_box.translation() = Vec3(0.45, 0.0, -0.05);
+    table.half_extents_m = Vec3(0.3, 0.6, 0.02);
+    cell.boxes[0] = table;
+    cell.box_count = 1;
+  }
+  double exact_box_distance(const FixtureBox& b, const Vec3& p) const {
+    const Vec3 l = b.T_world_box.inverse() * p;
+    const Vec3 out = (l.cwiseAbs() - b.half_extents_m).cwiseMax(0.0);
+    return out.norm();
+  }
+  double exact_arm_distance(const Vec3& p) const {
+    double d = 1e9;
+    for (const auto& a : arms) {
+      for (const auto& l : a.links) {
+        const Vec3 ab = l.r_end_m - l.r_start_m;
+        const double s = ab.squaredNorm() < 1e-18
+                             ? 0.0
+                             : std::clamp((p - l.r_start_m).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+        d = std::min(d, (p - (l.r_start_m + s * ab)).norm() - l.radius_m);
+      }
+    }
+    return d;
+  }
+  RobotModel model;
+  std::array<ArmKinematics, kArms> arms{};
+  WorkCell cell{};
+};
+
+TEST_F(Filter, ABeamHittingTheOwnArmIsDiscarded) {
+  const LinkSegment& l = arms[0].links[3];
+  const Vec3 mid = 0.5 * (l.r_start_m + l.r_end_m);
+  const Vec3 n = (l.r_end_m - l.r_start_m).unitOrthogonal();
+  EXPECT_EQ(classify_point(mid + l.radius_m * n, arms, cell, 0.03), PointVerdict::kOwnArm);
+  EXPECT_EQ(classify_point(mid + (l.radius_m + 0.02) * n, arms, cell, 0.03),
+            PointVerdict::kOwnArm);
+}
+
+TEST_F(Filter, ATableIsAFixtureAndItsEdgeIsHandledByTheTolerance) {
+  // On the table top.
+  EXPECT_EQ(classify_point({0.45, 0.3, -0.03}, arms, cell, 0.03), PointVerdict::kFixture);
+  // 2 cm beyond the table's front edge (x = 0.75): within the 3 cm tolerance, explained.
+  EXPECT_EQ(classify_point({0.77, 0.3, -0.05}, arms, cell, 0.03), PointVerdict::kFixture);
+  // 5 cm beyond the edge: not explained, kept.
+  EXPECT_EQ(classify_point({0.80, 0.3, -0.05}, arms, cell, 0.03), PointVerdict::kUnknownObstacle);
+}
+
+TEST_F(Filter, APersonStandingInFrontIsKept) {
+  EXPECT_EQ(classify_point({0.6, 0.0, 0.5}, arms, cell, 0.03), PointVerdict::kUnknownObstacle);
+}
+
+TEST_F(Filter, VerdictAgreesWithExactDistancesOutsideAThinBand) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> ux(-0.2, 0.9), uy(-0.7, 0.7), uz(-0.2, 0.8);
+  int explained = 0;
+  int kept = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const Vec3 p(ux(rng), uy(rng), uz(rng));
+    const double d = std::min(exact_arm_distance(p), exact_box_distance(cell.boxes[0], p));
+    if (std::abs(d - 0.03) < 1e-4) continue;  // GJK's own tolerance
+    const bool ex = classify_point(p, arms, cell, 0.03) != PointVerdict::kUnknownObstacle;
+    EXPECT_EQ(ex, d <= 0.03) << "seed 21, point " << i << " at distance " << d;
+    (ex ? explained : kept)++;
+  }
+  EXPECT_GT(explained, 50);
+  EXPECT_GT(kept, 1000);
+}
+
+TEST_F(Filter, ClassifyingAllocatesNothing) {
+  const tcss::test::AllocCounter counter;
+  int n = 0;
+  for (int i = 0; i < 96; ++i) {
+    n += classify_point({0.1 + 0.005 * i, 0.0, 0.3}, arms, cell, 0.03) ==
+         PointVerdict::kUnknownObstacle;
+  }
+  EXPECT_EQ(counter.allocations(), 0);
+  EXPECT_GT(n, 0);
+}
+
+}  // namespace
