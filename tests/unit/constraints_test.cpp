@@ -1,0 +1,238 @@
+// constType parsing and the constraints state machine (section 3.3, Figs. 3.5, 3.6, 3.9).
+#include "control/constraints.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "alloc_counter.hpp"
+
+namespace tcss::control {
+namespace {
+
+SelectionVectors parse(std::string_view s) {
+  SelectionVectors v;
+  const ConstTypeResult r = parse_const_type(s, v);
+  EXPECT_EQ(r.error, ConstTypeError::kOk) << s;
+  return v;
+}
+
+TEST(ConstType, ParsesTheThesisExample) {
+  // GIVEN "222331" of section 4.4.1: position skill, rx ry hard, rz soft
+  const SelectionVectors v = parse("222331");
+  // THEN the selection vectors are those of the displacement skill (Fig. 2.13) plus null swivel
+  EXPECT_EQ(v.s_skill, (Selection{1, 1, 1, 0, 0, 0, 0}));
+  EXPECT_EQ(v.s_hard, (Selection{0, 0, 0, 1, 1, 0, 0}));
+  EXPECT_EQ(v.s_soft, (Selection{0, 0, 0, 0, 0, 1, 0}));
+  EXPECT_EQ(v.s_null, (Selection{0, 0, 0, 0, 0, 0, 1}));
+  for (std::size_t i = 0; i < 7; ++i) {
+    EXPECT_EQ(v.s_hard[i] + v.s_skill[i] + v.s_soft[i] + v.s_null[i], 1);
+  }
+  EXPECT_TRUE(v.has_skill());
+  EXPECT_FALSE(parse("333333").has_skill());
+}
+
+TEST(ConstType, RejectsWrongLengthAndCharacters) {
+  SelectionVectors v = parse("111111");
+  const SelectionVectors before = v;
+  ConstTypeResult r = parse_const_type("22211", v);
+  EXPECT_EQ(r.error, ConstTypeError::kWrongLength);
+  EXPECT_EQ(r.index, 5);
+  r = parse_const_type("2221110", v);
+  EXPECT_EQ(r.error, ConstTypeError::kWrongLength);
+  r = parse_const_type("22x111", v);
+  EXPECT_EQ(r.error, ConstTypeError::kBadCharacter);
+  EXPECT_EQ(r.index, 2);
+  r = parse_const_type("222104", v);
+  EXPECT_EQ(r.error, ConstTypeError::kBadCharacter);
+  EXPECT_EQ(r.index, 4);
+  EXPECT_EQ(v.s_soft, before.s_soft);  // unchanged on error
+  EXPECT_NE(std::string(describe(ConstTypeError::kBadCharacter)).find("'3'"), std::string::npos);
+}
+
+class Csm : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(csm.configure(CsmThresholds{1.0, 2.0, 3.0, 0.1}));
+    csm.activate(parse("222331"));
+  }
+  CsmOutput step(double cdf, bool stopped = false, bool all_done = false) {
+    CsmInput in;
+    in.cdf = cdf;
+    in.skill_stopped = stopped;
+    in.return_done.fill(all_done);
+    csm.step(in, out);
+    return out;
+  }
+  ConstraintStateMachine csm;
+  CsmOutput out;
+};
+
+TEST_F(Csm, RisingDangerRelaxesNullThenSoftThenSuspendsTheSkill) {
+  // GIVEN low danger: everything enforced, set points modified (system active)
+  EXPECT_EQ(step(0.5).cs, (CsVector{1, 1, 1, 1, 1, 1, 1}));
+  EXPECT_TRUE(out.modify_set_points);
+  // WHEN danger exceeds CDF_low THEN the swivel (null) is relaxed
+  EXPECT_EQ(step(1.2).cs, (CsVector{1, 1, 1, 1, 1, 1, 0}));
+  EXPECT_EQ(out.danger_level, 1);
+  // WHEN it exceeds CDF_med THEN the soft rz is relaxed too
+  EXPECT_EQ(step(2.5).cs, (CsVector{1, 1, 1, 1, 1, 0, 0}));
+  // WHEN it exceeds CDF_high THEN suspension is requested but skill constraints stay enforced
+  EXPECT_EQ(step(3.5).cs, (CsVector{1, 1, 1, 1, 1, 0, 0}));
+  EXPECT_EQ(out.state, CsmState::kSuspendRequested);
+  EXPECT_TRUE(out.suspend_request);
+  // WHEN the controller has stopped the trajectory THEN skill constraints are relaxed; hard stay
+  EXPECT_EQ(step(3.5, true).cs, (CsVector{0, 0, 0, 1, 1, 0, 0}));
+  EXPECT_EQ(out.state, CsmState::kSuspended);
+}
+
+TEST_F(Csm, FallingDangerStartsReturnsAndResumesOnlyAfterSkillReturnsComplete) {
+  step(3.5);
+  step(3.5, true);
+  ASSERT_EQ(out.state, CsmState::kSuspended);
+  // WHEN danger falls just below CDF_high but inside the hysteresis band THEN nothing changes
+  step(2.9, true);
+  EXPECT_EQ(out.state, CsmState::kSuspended);
+  // WHEN it falls below CDF_high (1 - h) THEN skill constraints are enforced with returns started
+  step(2.5, true);
+  EXPECT_EQ(out.state, CsmState::kResuming);
+  EXPECT_EQ(out.cs, (CsVector{1, 1, 1, 1, 1, 0, 0}));
+  EXPECT_EQ(out.return_start, (CoordFlags{true, true, true, false, false, false, false}));
+  EXPECT_EQ(out.rs, (CoordFlags{true, true, true, false, false, false, false}));
+  EXPECT_TRUE(out.suspend_request);  // still stopped while returning
+  EXPECT_FALSE(out.resumed);
+  // WHEN only x and y have returned THEN the skill is still suspended
+  CsmInput in;
+  in.cdf = 2.5;
+  in.skill_stopped = true;
+  in.return_done = {true, true, false, false, false, false, false};
+  csm.step(in, out);
+  EXPECT_EQ(out.state, CsmState::kResuming);
+  EXPECT_EQ(out.rs, (CoordFlags{false, false, true, false, false, false, false}));
+  // WHEN z has returned too THEN the skill resumes
+  in.return_done[2] = true;
+  csm.step(in, out);
+  EXPECT_TRUE(out.resumed);
+  EXPECT_FALSE(out.suspend_request);
+  EXPECT_EQ(out.state, CsmState::kExecuting);
+  // WHEN danger falls to zero THEN soft and null return too
+  step(0.0);
+  EXPECT_EQ(out.cs, (CsVector{1, 1, 1, 1, 1, 1, 1}));
+  EXPECT_EQ(out.return_start, (CoordFlags{false, false, false, false, false, true, true}));
+  step(0.0, false, true);
+  EXPECT_EQ(out.rs, CoordFlags{});
+}
+
+TEST_F(Csm, DangerRisingAgainDuringResumptionRelaxesSkillAgainAndCancelsReturns) {
+  step(3.5);
+  step(3.5, true);
+  step(2.0, true);
+  ASSERT_EQ(out.state, CsmState::kResuming);
+  step(3.2, true);
+  EXPECT_EQ(out.state, CsmState::kSuspended);
+  EXPECT_EQ(out.cs[0], 0);
+  EXPECT_TRUE(out.return_cancel[0]);
+  EXPECT_FALSE(out.rs[0]);
+}
+
+TEST_F(Csm, SuspensionRequestIsWithdrawnIfDangerFallsBeforeTheStop) {
+  step(3.5);
+  ASSERT_EQ(out.state, CsmState::kSuspendRequested);
+  step(2.0);
+  EXPECT_EQ(out.state, CsmState::kExecuting);
+  EXPECT_FALSE(out.suspend_request);
+}
+
+TEST_F(Csm, SkillWithoutSkillConstraintsIsNeverSuspended) {
+  csm.activate(parse("333311"));
+  step(10.0, true);
+  EXPECT_EQ(out.state, CsmState::kExecuting);
+  EXPECT_EQ(out.cs, (CsVector{1, 1, 1, 1, 0, 0, 0}));
+}
+
+TEST_F(Csm, TransitionRefusedAtHighDangerAndDeactivationWaitsForReturns) {
+  step(3.5);
+  EXPECT_FALSE(csm.transition(parse("111111")));
+  step(1.5);
+  step(0.5);  // inside hysteresis of CDF_low? 0.5 < 0.9: back to level 0
+  EXPECT_TRUE(csm.transition(parse("111111")));
+  step(2.5);  // soft: now every TCP coordinate
+  EXPECT_EQ(out.cs, (CsVector{0, 0, 0, 0, 0, 0, 0}));
+  csm.deactivate();
+  step(2.5);
+  EXPECT_EQ(out.state, CsmState::kDeactivating);
+  EXPECT_EQ(out.cs, (CsVector{1, 1, 1, 1, 1, 1, 1}));
+  EXPECT_TRUE(out.modify_set_points);
+  step(2.5, false, true);
+  EXPECT_EQ(out.state, CsmState::kIdle);
+  EXPECT_FALSE(out.modify_set_points);
+}
+
+TEST(CsmProperty, SeededRandomDangerNeverRelaxesHardAndReturnsFollowCsEdges) {
+  const std::uint64_t seed = 99;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> U(0.0, 4.0);
+  std::bernoulli_distribution coin(0.5);
+  const char* types[] = {"222331", "233333", "111111", "222111", "312312"};
+  for (const char* t : types) {
+    ConstraintStateMachine csm;
+    ASSERT_TRUE(csm.configure(CsmThresholds{1.0, 2.0, 3.0, 0.1}));
+    SelectionVectors sel;
+    ASSERT_EQ(parse_const_type(t, sel).error, ConstTypeError::kOk);
+    csm.activate(sel);
+    CsVector prev{1, 1, 1, 1, 1, 1, 1};
+    CsmOutput out;
+    for (int k = 0; k < 2000; ++k) {
+      CsmInput in;
+      in.cdf = U(rng);
+      in.skill_stopped = coin(rng);
+      for (auto& d : in.return_done) d = coin(rng);
+      csm.step(in, out);
+      for (std::size_t i = 0; i < 7; ++i) {
+        if (sel.s_hard[i]) {
+          ASSERT_EQ(out.cs[i], 1) << "seed " << seed << " step " << k;
+        }
+        ASSERT_EQ(out.return_start[i], prev[i] == 0 && out.cs[i] == 1) << "seed " << seed;
+        if (out.cs[i] == 0) {
+          ASSERT_FALSE(out.rs[i]);
+        }
+        if (sel.s_skill[i] && out.cs[i] == 0) {
+          ASSERT_EQ(out.state, CsmState::kSuspended);
+        }
+      }
+      if (out.state == CsmState::kExecuting) {
+        for (std::size_t i = 0; i < 7; ++i) {
+          if (sel.s_skill[i]) {
+            ASSERT_FALSE(out.rs[i]) << "resumed with a skill return pending";
+          }
+        }
+      }
+      prev = out.cs;
+    }
+  }
+}
+
+TEST(CsmProperty, RejectsBadThresholdsAndStepsWithoutHeap) {
+  ConstraintStateMachine csm;
+  EXPECT_FALSE(csm.configure(CsmThresholds{2.0, 1.0, 3.0, 0.1}));
+  EXPECT_FALSE(csm.configure(CsmThresholds{1.0, 2.0, 3.0, 1.0}));
+  EXPECT_FALSE(csm.configure(CsmThresholds{1.0, 2.0, NAN, 0.1}));
+  SelectionVectors sel;
+  ASSERT_EQ(parse_const_type("222331", sel).error, ConstTypeError::kOk);
+  csm.activate(sel);
+  CsmOutput out;
+  CsmInput in;
+  const std::size_t before = tcss::test::alloc_count();
+  for (int k = 0; k < 1000; ++k) {
+    in.cdf = (k % 400) * 0.01;
+    csm.step(in, out);
+  }
+  EXPECT_EQ(tcss::test::alloc_count(), before);
+  // NaN danger counts as the highest danger
+  in.cdf = NAN;
+  csm.step(in, out);
+  EXPECT_EQ(out.danger_level, 3);
+}
+
+}  // namespace
+}  // namespace tcss::control
