@@ -9,16 +9,15 @@ namespace tcss::control {
 namespace {
 
 // Gauss-Legendre nodes and weights on [-1, 1].
-constexpr std::array<double, 4> kX4{-0.86113631159405257, -0.33998104358485626,
-                                    0.33998104358485626, 0.86113631159405257};
-constexpr std::array<double, 4> kW4{0.34785484513745368, 0.65214515486254621,
-                                    0.65214515486254621, 0.34785484513745368};
+constexpr std::array<double, 4> kX4{-0.86113631159405257, -0.33998104358485626, 0.33998104358485626,
+                                    0.86113631159405257};
+constexpr std::array<double, 4> kW4{0.34785484513745368, 0.65214515486254621, 0.65214515486254621,
+                                    0.34785484513745368};
 constexpr std::array<double, 6> kX6{-0.93246951420315205, -0.66120938646626448,
                                     -0.23861918608319693, 0.23861918608319693,
                                     0.66120938646626448,  0.93246951420315205};
-constexpr std::array<double, 6> kW6{0.17132449237916975, 0.36076157304813894,
-                                    0.46791393457269137, 0.46791393457269137,
-                                    0.36076157304813894, 0.17132449237916975};
+constexpr std::array<double, 6> kW6{0.17132449237916975, 0.36076157304813894, 0.46791393457269137,
+                                    0.46791393457269137, 0.36076157304813894, 0.17132449237916975};
 constexpr std::array<double, 12> kX12{
     -0.98156063424671924, -0.9041172563704748,  -0.76990267419430469, -0.58731795428661748,
     -0.36783149899818018, -0.12523340851146891, 0.12523340851146891,  0.36783149899818018,
@@ -36,10 +35,10 @@ constexpr double kMidFactor = 3.0;   // L <= dist < 3 L: 6 nodes per panel, else
 struct Pair {
   Vec3 a, b, vs, w, ro;
   double k1 = 0.5;
-  double s_c = 0.0;   // expansion point of the speed-term subtraction
-  double F0 = 0.0;    // 1/|d|^2 at s_c
-  double F1 = 0.0;    // d/ds (1/|d|^2) at s_c
-  Vec3 Fv0, Fv1;      // same for the gradient factor -2 d/|d|^4
+  double s_c = 0.0;  // expansion point of the speed-term subtraction
+  double F0 = 0.0;   // 1/|d|^2 at s_c
+  double F1 = 0.0;   // d/ds (1/|d|^2) at s_c
+  Vec3 Fv0, Fv1;     // same for the gradient factor -2 d/|d|^4
 };
 
 /// Accumulates the integrand of CDF and of its gradient at s with weight `weight`.
@@ -57,9 +56,8 @@ inline void accumulate(const Pair& p, double s, double weight, double& cdf, Vec3
   // eq. (3.3) with |v|(1 + cos) = |v| + d.v/|d|; the |v|/|d|^2 part minus its expansion.
   cdf += weight * (p.k1 * inv1 + k2 * (g * (inv2 - p.F0 - p.F1 * x) + dv * inv3));
   // ∇_{r_o}: -k1 d/|d|^3 + (1-k1)(-2|v| d/|d|^4 + v/|d|^3 - 3 (d.v) d/|d|^5)
-  grad += weight * (-p.k1 * inv3 * d +
-                    k2 * (g * (-2.0 * inv2 * inv2 * d - p.Fv0 - p.Fv1 * x) + inv3 * v -
-                          3.0 * dv * inv3 * inv2 * d));
+  grad += weight * (-p.k1 * inv3 * d + k2 * (g * (-2.0 * inv2 * inv2 * d - p.Fv0 - p.Fv1 * x) +
+                                             inv3 * v - 3.0 * dv * inv3 * inv2 * d));
 }
 
 /// asinh-type term of ∫ sqrt(W^2 x^2 + e^2) dx: (e^2/W) asinh(W x/e), stable for W -> 0, e -> 0.
@@ -75,7 +73,8 @@ inline void panel_s(const Pair& p, double lo, double hi, const std::array<double
                     const std::array<double, N>& Wt, double& cdf, Vec3& grad) noexcept {
   const double half = 0.5 * (hi - lo);
   const double mid = 0.5 * (hi + lo);
-  for (std::size_t k = 0; k < N; ++k) accumulate(p, mid + half * X[k], half * Wt[k], cdf, grad);
+  for (std::size_t k = 0; k < N; ++k)
+    accumulate(p, mid + half * X[k], half * Wt[k], cdf, grad);
 }
 
 inline void panel_u(const Pair& p, double s_star, double h, double lo, double hi, double& cdf,
@@ -100,21 +99,67 @@ double danger_field_point(const Vec3& r_r, const Vec3& v_r, const Vec3& r_o, dou
   return k1 / n + (v_r.norm() + d.dot(v_r) / n) * (1.0 - k1) / (n * n);
 }
 
-CdfSample link_cdf(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, const Vec3& v_end,
-                   const Vec3& r_o, double k1) noexcept {
+namespace {
+
+/// Quantities of one link shared by all obstacles.
+struct LinkPre {
+  Vec3 a, b, vs, w;
+  double k1 = 0.5;
+  double alpha = 0.0;  // |b|^2
+  double L = 0.0;
+  double W2 = 0.0;  // |w|^2
+  double s0 = 0.0;  // speed minimum
+  double s_c = 0.0;
+  double G0 = 0.0;  // ∫ |v| ds
+  double G1 = 0.0;  // ∫ |v| (s - s_c) ds
+  bool kink = false;
+};
+
+LinkPre precompute(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, const Vec3& v_end,
+                   double k1) noexcept {
+  LinkPre l;
+  l.a = r_start;
+  l.b = r_end - r_start;
+  l.vs = v_start;
+  l.w = v_end - v_start;
+  l.k1 = k1;
+  l.alpha = l.b.squaredNorm();
+  l.L = std::sqrt(l.alpha);
+  // Speed |v(s)| = sqrt(W^2 (s - s0)^2 + e^2): minimum e at s0.
+  l.W2 = l.w.squaredNorm();
+  const double W = std::sqrt(l.W2);
+  l.s0 = l.W2 > 0.0 ? -l.vs.dot(l.w) / l.W2 : 0.0;
+  const double e = (l.vs + l.s0 * l.w).norm();
+  l.s_c = std::clamp(l.s0, 0.0, 1.0);
+  l.kink = l.W2 > 0.0 && l.s0 > 0.0 && l.s0 < 1.0;
+  // Closed-form moments of the speed over s in [0, 1].
+  const double x0 = -l.s0;
+  const double x1 = 1.0 - l.s0;
+  const double g0 = std::sqrt(l.W2 * x0 * x0 + e * e);
+  const double g1 = std::sqrt(l.W2 * x1 * x1 + e * e);
+  l.G0 = 0.5 * ((x1 * g1 + speed_log_term(W, e, x1)) - (x0 * g0 + speed_log_term(W, e, x0)));
+  const double gs = g0 + g1;
+  const double Gx = gs > 0.0 ? (x1 * x1 - x0 * x0) * (g1 * g1 + g1 * g0 + g0 * g0) / (3.0 * gs)
+                             : 0.0;  // ∫ |v| (s - s0) ds
+  l.G1 = Gx + (l.s0 - l.s_c) * l.G0;
+  return l;
+}
+
+CdfSample cdf_at(const LinkPre& l, const Vec3& r_o) noexcept {
   CdfSample out;
   Pair p;
-  p.a = r_start;
-  p.b = r_end - r_start;
-  p.vs = v_start;
-  p.w = v_end - v_start;
-  p.k1 = k1;
-  const double alpha = p.b.squaredNorm();
-  const double L = std::sqrt(alpha);
+  p.a = l.a;
+  p.b = l.b;
+  p.vs = l.vs;
+  p.w = l.w;
+  p.k1 = l.k1;
+  p.s_c = l.s_c;
+  const double alpha = l.alpha;
+  const double L = l.L;
 
   // Closest point of the segment and the 1 cm tube.
   Vec3 c = r_o - p.a;
-  double t = alpha > 0.0 ? std::clamp(c.dot(p.b) / alpha, 0.0, 1.0) : 0.0;
+  const double t = alpha > 0.0 ? std::clamp(c.dot(p.b) / alpha, 0.0, 1.0) : 0.0;
   Vec3 off = c - t * p.b;
   double dist = off.norm();
   if (!(dist >= kDangerMinDistance_m)) {
@@ -132,41 +177,18 @@ CdfSample link_cdf(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, 
     out.clamped = true;
   }
   p.ro = p.a + c;
-
-  // Speed |v(s)| = sqrt(W^2 (s - s0)^2 + e^2): minimum e at s0.
-  const double W2 = p.w.squaredNorm();
-  const double W = std::sqrt(W2);
-  const double s0 = W2 > 0.0 ? -p.vs.dot(p.w) / W2 : 0.0;
-  const double e = (p.vs + s0 * p.w).norm();
-  p.s_c = std::clamp(s0, 0.0, 1.0);
   {
     const Vec3 dc = p.ro - (p.a + p.s_c * p.b);
-    const double Qc = dc.squaredNorm();
-    const double iq = 1.0 / Qc;
+    const double iq = 1.0 / dc.squaredNorm();
     const double db = dc.dot(p.b);
     p.F0 = iq;
     p.F1 = 2.0 * db * iq * iq;
     p.Fv0 = -2.0 * iq * iq * dc;
     p.Fv1 = 2.0 * iq * iq * p.b - 8.0 * db * iq * iq * iq * dc;
   }
-  // Closed-form moments of the speed over s in [0, 1]: G0 = ∫ |v| ds, G1 = ∫ |v| (s - s_c) ds.
-  double G0 = 0.0;
-  double G1 = 0.0;
-  {
-    const double x0 = -s0;
-    const double x1 = 1.0 - s0;
-    const double g0 = std::sqrt(W2 * x0 * x0 + e * e);
-    const double g1 = std::sqrt(W2 * x1 * x1 + e * e);
-    G0 = 0.5 * ((x1 * g1 + speed_log_term(W, e, x1)) - (x0 * g0 + speed_log_term(W, e, x0)));
-    const double gs = g0 + g1;
-    const double Gx = gs > 0.0 ? (x1 * x1 - x0 * x0) * (g1 * g1 + g1 * g0 + g0 * g0) / (3.0 * gs)
-                               : 0.0;  // ∫ |v| (s - s0) ds
-    G1 = Gx + (s0 - p.s_c) * G0;
-  }
-  double cdf = (1.0 - k1) * (p.F0 * G0 + p.F1 * G1);
-  Vec3 grad = (1.0 - k1) * (p.Fv0 * G0 + p.Fv1 * G1);
+  double cdf = (1.0 - l.k1) * (p.F0 * l.G0 + p.F1 * l.G1);
+  Vec3 grad = (1.0 - l.k1) * (p.Fv0 * l.G0 + p.Fv1 * l.G1);
 
-  const bool kink = W2 > 0.0 && s0 > 0.0 && s0 < 1.0;
   if (alpha > 0.0 && dist < kNearFactor * L) {
     // Near: s = s* + h sinh(u); panels split at the foot s* and at the speed minimum s0.
     const double s_star = c.dot(p.b) / alpha;
@@ -176,7 +198,7 @@ CdfSample link_cdf(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, 
     int n = 0;
     edges[n++] = u_of(0.0);
     if (s_star > 0.0 && s_star < 1.0) edges[n++] = 0.0;
-    if (kink) edges[n++] = u_of(s0);
+    if (l.kink) edges[n++] = u_of(l.s0);
     edges[n++] = u_of(1.0);
     std::sort(edges.begin(), edges.begin() + n);
     for (int k = 0; k + 1 < n; ++k) {
@@ -184,11 +206,13 @@ CdfSample link_cdf(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, 
     }
   } else {
     const bool mid = alpha > 0.0 && dist < kMidFactor * L;
-    const double split = kink ? s0 : 0.5;
-    if (mid) {
+    const double split = l.kink ? l.s0 : 0.5;
+    if (mid && l.kink) {
       panel_s(p, 0.0, split, kX6, kW6, cdf, grad);
       panel_s(p, split, 1.0, kX6, kW6, cdf, grad);
-    } else if (kink) {
+    } else if (mid) {
+      panel_s(p, 0.0, 1.0, kX6, kW6, cdf, grad);
+    } else if (l.kink) {
       panel_s(p, 0.0, split, kX4, kW4, cdf, grad);
       panel_s(p, split, 1.0, kX4, kW4, cdf, grad);
     } else {
@@ -200,6 +224,13 @@ CdfSample link_cdf(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, 
   return out;
 }
 
+}  // namespace
+
+CdfSample link_cdf(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, const Vec3& v_end,
+                   const Vec3& r_o, double k1) noexcept {
+  return cdf_at(precompute(r_start, v_start, r_end, v_end, k1), r_o);
+}
+
 Vec3 repulsive_vector(const CdfSample& sample) noexcept {
   const double n = sample.gradient.norm();
   if (!(n > 0.0)) return Vec3::Zero();
@@ -209,8 +240,10 @@ Vec3 repulsive_vector(const CdfSample& sample) noexcept {
 void link_force(const LinkSegment& link, std::span<const Vec3> obstacles, double k1,
                 LinkForce& out) noexcept {
   out = LinkForce{};
+  const LinkPre pre =
+      precompute(link.r_start_m, link.v_start_mps, link.r_end_m, link.v_end_mps, k1);
   for (std::size_t j = 0; j < obstacles.size(); ++j) {
-    const CdfSample sample = link_cdf(link, obstacles[j], k1);
+    const CdfSample sample = cdf_at(pre, obstacles[j]);
     out.force_sum += repulsive_vector(sample);  // eq. (3.6)
     if (out.argmax < 0 || sample.cdf > out.cdf_max) {
       out.cdf_max = sample.cdf;
