@@ -190,7 +190,8 @@ void ConstraintStateMachine::step(const CsmInput& in, CsmOutput& out) noexcept {
   }
   if (state_ == CsmState::kDeactivating) {
     bool pending = false;
-    for (bool r : rs_) pending = pending || r;
+    for (bool r : rs_)
+      pending = pending || r;
     if (!pending) {
       state_ = CsmState::kIdle;
       level_ = 0;
@@ -200,8 +201,8 @@ void ConstraintStateMachine::step(const CsmInput& in, CsmOutput& out) noexcept {
   out.cs = cs_;
   out.rs = rs_;
   out.danger_level = level;
-  out.suspend_request = state_ == CsmState::kSuspendRequested ||
-                        state_ == CsmState::kSuspended || state_ == CsmState::kResuming;
+  out.suspend_request = state_ == CsmState::kSuspendRequested || state_ == CsmState::kSuspended ||
+                        state_ == CsmState::kResuming;
   out.modify_set_points = state_ != CsmState::kIdle;
   out.state = state_;
 }

@@ -68,20 +68,20 @@ enum class CsmState : std::uint8_t {
 };
 
 struct CsmInput {
-  double cdf = 0.0;           ///< danger of the arm (max CDF over links and obstacles)
-  bool skill_stopped = false; ///< controller acknowledged suspension (StopMove done)
+  double cdf = 0.0;            ///< danger of the arm (max CDF over links and obstacles)
+  bool skill_stopped = false;  ///< controller acknowledged suspension (StopMove done)
   /// Return trajectory of coordinate i has reached its goal (ignored in the step that starts it).
   CoordFlags return_done{};
 };
 
 struct CsmOutput {
-  CsVector cs{};              ///< eq. (3.11)
-  CoordFlags return_start{};  ///< cs_i went 0 -> 1 this step: start a return trajectory on i
-  CoordFlags return_cancel{}; ///< cs_i went 1 -> 0 while its return was active
-  CoordFlags rs{};            ///< return trajectory active on coordinate i (eq. 5.15, by task index)
-  int danger_level = 0;       ///< 0 below CDF_low .. 3 at or above CDF_high (with hysteresis)
-  bool suspend_request = false;  ///< skill must stay stopped (answer to the controller's polling)
-  bool resumed = false;          ///< this step the skill may resume (skill returns complete)
+  CsVector cs{};               ///< eq. (3.11)
+  CoordFlags return_start{};   ///< cs_i went 0 -> 1 this step: start a return trajectory on i
+  CoordFlags return_cancel{};  ///< cs_i went 1 -> 0 while its return was active
+  CoordFlags rs{};       ///< return trajectory active on coordinate i (eq. 5.15, by task index)
+  int danger_level = 0;  ///< 0 below CDF_low .. 3 at or above CDF_high (with hysteresis)
+  bool suspend_request = false;    ///< skill must stay stopped (answer to the controller's polling)
+  bool resumed = false;            ///< this step the skill may resume (skill returns complete)
   bool modify_set_points = false;  ///< false: pass the controller's set points (5.6)-(5.7)
   CsmState state = CsmState::kIdle;
 };

@@ -24,9 +24,9 @@ inline constexpr double kDangerMinDistance_m = 0.01;
 
 /// CDF_i at one obstacle point and its gradient with respect to that point.
 struct CdfSample {
-  double cdf = 0.0;               ///< CDF_i(r_o), eq. (3.4)
-  Vec3 gradient = Vec3::Zero();   ///< ∇_{r_o} CDF_i
-  bool clamped = false;           ///< obstacle was within kDangerMinDistance_m of the segment
+  double cdf = 0.0;              ///< CDF_i(r_o), eq. (3.4)
+  Vec3 gradient = Vec3::Zero();  ///< ∇_{r_o} CDF_i
+  bool clamped = false;          ///< obstacle was within kDangerMinDistance_m of the segment
 };
 
 /// DF of eq. (3.3) for a point-like robot at r_r moving with v_r and an obstacle at r_o.

@@ -58,7 +58,8 @@ class ProjectorT {
     const Eigen::Index n = J.cols();
     // eqs. (5.1)-(5.3): ci = indices of enforced rows, J_cs = Σ_cs J
     int n_c = 0;
-    for (Eigen::Index i = 0; i < m; ++i) n_c += cs[i] != 0 ? 1 : 0;
+    for (Eigen::Index i = 0; i < m; ++i)
+      n_c += cs[i] != 0 ? 1 : 0;
     J_cs_.resize(n_c, n);
     ci_.resize(n_c);
     int k = 0;

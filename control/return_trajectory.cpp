@@ -7,7 +7,9 @@
 namespace tcss::control {
 namespace {
 
-inline double sgn(double x) noexcept { return (x > 0.0) - (x < 0.0); }
+inline double sgn(double x) noexcept {
+  return (x > 0.0) - (x < 0.0);
+}
 
 inline double wrap(double a) noexcept {
   constexpr double kTwoPi = 2.0 * std::numbers::pi;
@@ -110,7 +112,7 @@ PlanStatus plan_time_optimal_bounds(double p_i, double v_i, double p_f, double v
   // (sign(v_i + v_f)); under-critical: the motion must first go the other way.
   const double crit_dir = sgn(v_i + v_f);
   out.type = (crit_dir == 0.0 || st == crit_dir) ? ProfileType::kOverCritical
-                                                  : ProfileType::kUnderCritical;
+                                                 : ProfileType::kUnderCritical;
   // eq. (6.5): v_p = sqrt((v_f^2 + v_i^2)/2 + s~ Δp a_max)
   const double vp = std::sqrt(std::max(0.0, 0.5 * (v_f * v_f + v_i * v_i) + st * dp * a));
   const double v_cap = st > 0.0 ? v_hi : v_lo;  // cruise velocity s~ v_M
@@ -135,7 +137,8 @@ PlanStatus plan_time_optimal_bounds(double p_i, double v_i, double p_f, double v
     out.phases[2] = {T3, a3};
     out.n_phases = 3;
   }
-  for (int k = 0; k < out.n_phases; ++k) out.duration_s += out.phases[static_cast<std::size_t>(k)].duration_s;
+  for (int k = 0; k < out.n_phases; ++k)
+    out.duration_s += out.phases[static_cast<std::size_t>(k)].duration_s;
   return PlanStatus::kOk;
 }
 
@@ -170,8 +173,7 @@ ReturnStep ReturnTrajectory::step(double p_goal, double v_goal, double dt_s) noe
                                            : step_bang_bang(p_goal, v_goal, dt_s);
 }
 
-ReturnStep ReturnTrajectory::step_time_optimal(double p_goal, double v_goal,
-                                               double dt_s) noexcept {
+ReturnStep ReturnTrajectory::step_time_optimal(double p_goal, double v_goal, double dt_s) noexcept {
   ReturnStep r;
   const double vm = limits_.v_max;
   // Plan in the frame moving with the goal at constant velocity v_g (exact for a goal moving
@@ -220,7 +222,7 @@ ReturnStep ReturnTrajectory::step_bang_bang(double p_goal, double v_goal, double
   ReturnStep r;
   const double am = limits_.a_max;
   const double vm = limits_.v_max;
-  const double e = p_goal - p_;   // distance to go
+  const double e = p_goal - p_;    // distance to go
   const double rel = v_ - v_goal;  // velocity relative to the goal
   r.goal_too_fast = std::abs(v_goal) >= vm;
   const double tol_p = std::max(limits_.tol_p, am * dt_s * dt_s);
@@ -244,8 +246,8 @@ ReturnStep ReturnTrajectory::step_bang_bang(double p_goal, double v_goal, double
     } else {
       acc = std::clamp((sigma * vm - v_) / dt_s, -am, am);  // accelerate / cruise at v_max
     }
-    const double v_new = std::clamp(v_ + acc * dt_s, -std::max(vm, std::abs(v_)),
-                                    std::max(vm, std::abs(v_)));
+    const double v_new =
+        std::clamp(v_ + acc * dt_s, -std::max(vm, std::abs(v_)), std::max(vm, std::abs(v_)));
     p_ += 0.5 * (v_ + v_new) * dt_s;
     v_ = v_new;
   }

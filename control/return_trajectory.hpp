@@ -13,7 +13,12 @@
 namespace tcss::control {
 
 enum class ProfileType : std::uint8_t { kCritical = 0, kOverCritical, kUnderCritical };
-enum class ProfileShape : std::uint8_t { kNone = 0, kConstantAcceleration, kTriangular, kTrapezoidal };
+enum class ProfileShape : std::uint8_t {
+  kNone = 0,
+  kConstantAcceleration,
+  kTriangular,
+  kTrapezoidal
+};
 
 [[nodiscard]] const char* to_string(ProfileType t) noexcept;
 [[nodiscard]] const char* to_string(ProfileShape s) noexcept;
@@ -33,7 +38,7 @@ struct Profile {
   double v0 = 0.0;
   double duration_s = 0.0;
   bool goal_velocity_clamped = false;  ///< v_f was outside the velocity bounds and was clamped
-  bool start_outside_bounds = false;   ///< v_i was outside the bounds (first phase brakes into them)
+  bool start_outside_bounds = false;  ///< v_i was outside the bounds (first phase brakes into them)
 
   /// Position, velocity and acceleration at t (clamped to [0, duration_s]). Phase k covers
   /// (t_{k-1}, t_k]; the first phase includes t = 0.

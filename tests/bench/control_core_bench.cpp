@@ -31,7 +31,8 @@ ArmKinematics synthetic_arm(std::mt19937_64& rng, double side) {
     link.radius_m = 0.05;
   }
   for (int i = 0; i < 7; ++i) {
-    for (int j = 0; j < 7; ++j) arm.J_task(i, j) = U(rng);
+    for (int j = 0; j < 7; ++j)
+      arm.J_task(i, j) = U(rng);
   }
   arm.x_task = TaskVec::Random() * 0.2;
   return arm;
@@ -41,7 +42,8 @@ ArmKinematics synthetic_arm(std::mt19937_64& rng, double side) {
 std::vector<Vec3> obstacle_cloud(std::mt19937_64& rng, const Vec3& c, double r) {
   std::normal_distribution<double> N;
   std::vector<Vec3> pts(128);
-  for (auto& q : pts) q = c + r * Vec3(N(rng), N(rng), N(rng));
+  for (auto& q : pts)
+    q = c + r * Vec3(N(rng), N(rng), N(rng));
   return pts;
 }
 
@@ -73,7 +75,8 @@ void BM_DangerFieldBothArms(benchmark::State& state) {
   // range(0): obstacle cloud distance from the arms in cm
   Fixture f(Vec3(0.5, 0.0, 0.4 + state.range(0) * 0.01), 0.1);
   for (auto _ : state) {
-    for (int a = 0; a < 2; ++a) evaluate_arm_danger(f.arms[a], f.obstacles, 0.5, f.danger[a]);
+    for (int a = 0; a < 2; ++a)
+      evaluate_arm_danger(f.arms[a], f.obstacles, 0.5, f.danger[a]);
     benchmark::DoNotOptimize(f.danger);
   }
   state.SetItemsProcessed(state.iterations() * 14 * 128);

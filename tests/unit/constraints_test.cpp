@@ -186,7 +186,8 @@ TEST(CsmProperty, SeededRandomDangerNeverRelaxesHardAndReturnsFollowCsEdges) {
       CsmInput in;
       in.cdf = U(rng);
       in.skill_stopped = coin(rng);
-      for (auto& d : in.return_done) d = coin(rng);
+      for (auto& d : in.return_done)
+        d = coin(rng);
       csm.step(in, out);
       for (std::size_t i = 0; i < 7; ++i) {
         if (sel.s_hard[i]) {

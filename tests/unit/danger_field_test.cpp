@@ -72,8 +72,10 @@ Real reference_integral(const Reference& r, int component, Real rel_tol) {
   auto f = [&](Real s) { return r.f(s, component); };
   // scale estimate for the absolute tolerance
   Real scale = 0;
-  for (int k = 0; k <= 64; ++k) scale = std::max(scale, std::abs(f(Real(k) / 64)));
-  for (Real p : pts) scale = std::max(scale, std::abs(f(p)));
+  for (int k = 0; k <= 64; ++k)
+    scale = std::max(scale, std::abs(f(Real(k) / 64)));
+  for (Real p : pts)
+    scale = std::max(scale, std::abs(f(p)));
   Real total = 0;
   for (std::size_t k = 0; k + 1 < pts.size(); ++k) {
     const Real lo = pts[k];
@@ -114,7 +116,8 @@ Case random_case(std::mt19937_64& rng) {
   c.vs = Vec3(N(rng), N(rng), N(rng)) * (1.5 * U(rng));
   const int mode = static_cast<int>(U(rng) * 4);
   if (mode == 0) {
-    c.ve = -(0.2 + 3 * U(rng)) * c.vs + Vec3(N(rng), N(rng), N(rng)) * std::pow(10.0, -4 + 3 * U(rng));
+    c.ve =
+        -(0.2 + 3 * U(rng)) * c.vs + Vec3(N(rng), N(rng), N(rng)) * std::pow(10.0, -4 + 3 * U(rng));
   } else if (mode == 1) {
     c.ve = Vec3(N(rng), N(rng), N(rng));
   } else if (mode == 2) {
@@ -123,8 +126,8 @@ Case random_case(std::mt19937_64& rng) {
     c.vs.setZero();
     c.ve.setZero();
   }
-  const double dist = U(rng) < 0.5 ? std::pow(10.0, -2 + 2.3 * U(rng))
-                                   : 4 * L * std::pow(10.0, -0.5 + U(rng));
+  const double dist =
+      U(rng) < 0.5 ? std::pow(10.0, -2 + 2.3 * U(rng)) : 4 * L * std::pow(10.0, -0.5 + U(rng));
   const double t = -0.3 + 1.6 * U(rng);
   const Vec3 p = c.a + std::clamp(t, 0.0, 1.0) * (c.b - c.a);
   Vec3 n = random_unit(rng);
@@ -186,7 +189,8 @@ TEST(DangerField, SeededQuadratureWithinOneTenThousandthOfReference) {
                          << exact << " dist " << distance_to_segment(c);
     if (i % 4 == 0) {
       Vec3 g;
-      for (int k = 0; k < 3; ++k) g[k] = static_cast<double>(reference_integral(ref, k + 1, 1e-9));
+      for (int k = 0; k < 3; ++k)
+        g[k] = static_cast<double>(reference_integral(ref, k + 1, 1e-9));
       const double relg = g.norm() == 0.0 ? s.gradient.norm() : (s.gradient - g).norm() / g.norm();
       worst_grad = std::max(worst_grad, relg);
       ASSERT_LE(relg, 1e-4) << "seed " << seed << " case " << i;
@@ -202,7 +206,8 @@ TEST(DangerField, SeededGradientMatchesFiniteDifferences) {
   std::mt19937_64 rng(seed);
   for (int i = 0; i < 200; ++i) {
     Case c = random_case(rng);
-    if (distance_to_segment(c) < 0.02) continue;  // keep the finite-difference stencil outside the tube
+    if (distance_to_segment(c) < 0.02)
+      continue;  // keep the finite-difference stencil outside the tube
     const CdfSample s = link_cdf(c.a, c.vs, c.b, c.ve, c.ro, 0.5);
     Vec3 fd;
     const double h = 1e-6;
@@ -256,7 +261,8 @@ TEST(DangerField, ForceDirectionReducesDanger) {
     link.v_end_mps = c.ve;
     if (distance_to_segment(c) < 0.03) continue;
     std::vector<Vec3> obstacles;
-    for (int j = 0; j < 5; ++j) obstacles.push_back(c.ro + 0.005 * Vec3(N(rng), N(rng), N(rng)));
+    for (int j = 0; j < 5; ++j)
+      obstacles.push_back(c.ro + 0.005 * Vec3(N(rng), N(rng), N(rng)));
     LinkForce f;
     link_force(link, obstacles, 0.5, f);
     ASSERT_GT(f.force.norm(), 0.0);
@@ -290,7 +296,8 @@ TEST(DangerField, NoHeapAllocation) {
   link.v_end_mps = Vec3(0, 0.5, 0);
   LinkForce f;
   const std::size_t before = tcss::test::alloc_count();
-  for (int k = 0; k < 10; ++k) link_force(link, obstacles, 0.5, f);
+  for (int k = 0; k < 10; ++k)
+    link_force(link, obstacles, 0.5, f);
   EXPECT_EQ(tcss::test::alloc_count(), before);
 }
 

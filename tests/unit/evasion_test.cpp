@@ -53,7 +53,8 @@ TEST(Evasion, ArmDangerTakesMaximumOverLinks) {
   ArmDanger d;
   evaluate_arm_danger(arm, obstacles, 0.5, d);
   ASSERT_GE(d.link_max, 0);
-  for (const auto& l : d.links) EXPECT_LE(l.cdf_max, d.cdf_max);
+  for (const auto& l : d.links)
+    EXPECT_LE(l.cdf_max, d.cdf_max);
   EXPECT_EQ(d.cdf_max, d.links[static_cast<std::size_t>(d.link_max)].cdf_max);
 }
 
@@ -72,11 +73,13 @@ TEST(ImpedanceFilter, StepResponseIsFirstOrderWithPoleDOverM) {
   ASSERT_TRUE(f.configure(JointVec::Constant(2.0), JointVec::Constant(8.0)));
   const JointVec tau = JointVec::Constant(4.0);
   // WHEN a constant torque is applied for 250 steps of 4 ms (1 s)
-  for (int k = 0; k < 250; ++k) f.step(tau, 0.004);
+  for (int k = 0; k < 250; ++k)
+    f.step(tau, 0.004);
   // THEN qdot follows tau/D (1 - e^{-t D/M}) exactly
   EXPECT_NEAR(f.qdot_ev()[0], 0.5 * (1.0 - std::exp(-4.0)), 1e-12);
   // AND settles at tau/D
-  for (int k = 0; k < 5000; ++k) f.step(tau, 0.004);
+  for (int k = 0; k < 5000; ++k)
+    f.step(tau, 0.004);
   EXPECT_NEAR(f.qdot_ev()[3], 0.5, 1e-9);
 }
 

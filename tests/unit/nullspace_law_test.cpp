@@ -15,7 +15,8 @@ TaskJacobian random_jacobian(std::mt19937_64& rng) {
   std::normal_distribution<double> N;
   TaskJacobian J;
   for (int i = 0; i < 7; ++i) {
-    for (int j = 0; j < 7; ++j) J(i, j) = N(rng);
+    for (int j = 0; j < 7; ++j)
+      J(i, j) = N(rng);
   }
   return J;
 }
@@ -23,14 +24,16 @@ TaskJacobian random_jacobian(std::mt19937_64& rng) {
 CsVector random_cs(std::mt19937_64& rng) {
   std::bernoulli_distribution coin(0.6);
   CsVector cs;
-  for (auto& c : cs) c = coin(rng) ? 1 : 0;
+  for (auto& c : cs)
+    c = coin(rng) ? 1 : 0;
   return cs;
 }
 
 TEST(NullSpace, SelectionPicksEnforcedRowsInOrder) {
   ConstraintProjector p;
   TaskJacobian J;
-  for (int i = 0; i < 7; ++i) J.row(i).setConstant(i);
+  for (int i = 0; i < 7; ++i)
+    J.row(i).setConstant(i);
   const CsVector cs{1, 0, 1, 0, 0, 1, 0};
   ConstraintProjector::Jac Jd = J;
   p.compute(Jd, cs.data(), DampingParams{});
@@ -47,8 +50,8 @@ TEST(NullSpace, SeededProjectorIsIdempotentAndAnnihilatesEnforcedRows) {
   ConstraintProjector p;
   for (int t = 0; t < 500; ++t) {
     TaskJacobian J = random_jacobian(rng);
-    if (t % 5 == 1) J.row(2) = J.row(0) * 0.5;        // rank-deficient rows
-    if (t % 5 == 2) J.col(3) = J.col(1);              // dependent columns
+    if (t % 5 == 1) J.row(2) = J.row(0) * 0.5;              // rank-deficient rows
+    if (t % 5 == 2) J.col(3) = J.col(1);                    // dependent columns
     if (t % 5 == 3) J.row(4) = J.row(1) + 1e-4 * J.row(2);  // near-singular
     const CsVector cs = random_cs(rng);
     ConstraintProjector::Jac Jd = J;
@@ -148,7 +151,8 @@ TEST(SetPointLaw, EvasionKeepsEnforcedCoordinatesOnTheControllerReference) {
   // THEN the enforced task velocities equal the controller's (5.10)-(5.13), zero error
   const TaskVec xdot = in.J * out.qdot_ref;
   const TaskVec xdot_ic = in.J * in.qdot_ref_ic;
-  for (int i = 0; i < 5; ++i) EXPECT_NEAR(xdot[i], xdot_ic[i], 1e-9);
+  for (int i = 0; i < 5; ++i)
+    EXPECT_NEAR(xdot[i], xdot_ic[i], 1e-9);
   // AND the evasive part acts only on the relaxed coordinates
   EXPECT_GT(out.qdot_ev_cs.norm(), 0.0);
   EXPECT_LT((in.J.topRows(5) * out.qdot_ev_cs).norm(), 1e-9);
@@ -182,7 +186,8 @@ TEST(SetPointLaw, ClosedLoopConvergesAndReturnsFollowTheirTrajectory) {
   }
   const TaskVec x = J * q;
   // THEN the ic-rows reach the reference and the returning row its trajectory (5.19)-(5.20)
-  for (int i = 0; i < 5; ++i) EXPECT_NEAR(x[i], 0.0, 1e-6);
+  for (int i = 0; i < 5; ++i)
+    EXPECT_NEAR(x[i], 0.0, 1e-6);
   EXPECT_NEAR(x[5], 0.2, 1e-6);
 }
 

@@ -109,8 +109,10 @@ TEST(TimeOptimal, SeededProfilesReachTheGoalWithinLimitsInMinimumTime) {
       ASSERT_LE(std::abs(v), vm * (1 + 1e-12) + 1e-12) << "seed " << seed << " trial " << t;
       ASSERT_LE(std::abs(acc), a * (1 + 1e-12)) << "seed " << seed << " trial " << t;
     }
-    ASSERT_NEAR(p.duration_s, min_time(pf - pi, vi, vf, a, vm, 2 * p.duration_s + 1), 1e-7 * (1 + p.duration_s)) << pi << " " << vi << " " << pf << " " << vf << " " << a << " " << vm << " " << to_string(p.type) << " " << to_string(p.shape)
-        << "seed " << seed << " trial " << t;
+    ASSERT_NEAR(p.duration_s, min_time(pf - pi, vi, vf, a, vm, 2 * p.duration_s + 1),
+                1e-7 * (1 + p.duration_s))
+        << pi << " " << vi << " " << pf << " " << vf << " " << a << " " << vm << " "
+        << to_string(p.type) << " " << to_string(p.shape) << "seed " << seed << " trial " << t;
   }
 }
 
@@ -210,7 +212,8 @@ TEST(ReturnTracker, AngularGoalTakesTheShortWayAndNoHeap) {
   const std::size_t before = tcss::test::alloc_count();
   const ReturnStep s = tr.step(-3.1, 0.0, 0.004);
   EXPECT_GT(s.v, 0.0);  // towards +pi, the short way round
-  for (int k = 0; k < 1000; ++k) (void)tr.step(-3.1, 0.0, 0.004);
+  for (int k = 0; k < 1000; ++k)
+    (void)tr.step(-3.1, 0.0, 0.004);
   EXPECT_EQ(tcss::test::alloc_count(), before);
   EXPECT_FALSE(tr.active());
   ReturnLimits bad;

@@ -16,7 +16,9 @@ Vec3 vec3(const Json& v, const std::string& what) {
   return Vec3(x[0], x[1], x[2]);
 }
 
-Json to_json(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
+Json to_json(const Vec3& v) {
+  return Json::array({v.x(), v.y(), v.z()});
+}
 
 void run_danger(const Json& in, Json& out) {
   const double k1 = tcss::tool::number(tcss::tool::field(in, "k1"), "k1");

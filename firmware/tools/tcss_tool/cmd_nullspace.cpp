@@ -17,7 +17,8 @@ Json matrix_json(const Eigen::Ref<const Eigen::MatrixXd>& m) {
   Json rows = Json::array();
   for (Eigen::Index i = 0; i < m.rows(); ++i) {
     Json row = Json::array();
-    for (Eigen::Index j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
+    for (Eigen::Index j = 0; j < m.cols(); ++j)
+      row.push_back(m(i, j));
     rows.push_back(row);
   }
   return rows;
@@ -58,10 +59,12 @@ void run_nullspace(const Json& in, Json& out) {
   Projector p;
   p.compute(Jm, cs, damping);
   Eigen::VectorXd q(static_cast<Eigen::Index>(n));
-  for (std::size_t j = 0; j < n; ++j) q[static_cast<Eigen::Index>(j)] = qdot[j];
+  for (std::size_t j = 0; j < n; ++j)
+    q[static_cast<Eigen::Index>(j)] = qdot[j];
   const Eigen::VectorXd proj = p.N_cs() * q;
   Json qj = Json::array();
-  for (Eigen::Index j = 0; j < proj.size(); ++j) qj.push_back(proj[j]);
+  for (Eigen::Index j = 0; j < proj.size(); ++j)
+    qj.push_back(proj[j]);
   out = Json{{"N", matrix_json(p.N_cs())},
              {"qdot_ev_cs", qj},
              {"J_cs", matrix_json(p.J_cs())},
@@ -73,7 +76,6 @@ void run_nullspace(const Json& in, Json& out) {
 }
 
 const bool registered = tcss::tool::register_command(
-    "nullspace", "null-space projector of the enforced constraints (eqs. 5.1-5.5)",
-    &run_nullspace);
+    "nullspace", "null-space projector of the enforced constraints (eqs. 5.1-5.5)", &run_nullspace);
 
 }  // namespace
