@@ -41,25 +41,6 @@ struct Pair {
   Vec3 Fv0, Fv1;     // same for the gradient factor -2 d/|d|^4
 };
 
-/// Accumulates the integrand of CDF and of its gradient at s with weight `weight`.
-inline void accumulate(const Pair& p, double s, double weight, double& cdf, Vec3& grad) noexcept {
-  const Vec3 d = p.ro - (p.a + s * p.b);
-  const Vec3 v = p.vs + s * p.w;
-  const double Q = d.squaredNorm();
-  const double inv2 = 1.0 / Q;
-  const double inv1 = std::sqrt(inv2);
-  const double inv3 = inv1 * inv2;
-  const double g = v.norm();
-  const double dv = d.dot(v);
-  const double x = s - p.s_c;
-  const double k2 = 1.0 - p.k1;
-  // eq. (3.3) with |v|(1 + cos) = |v| + d.v/|d|; the |v|/|d|^2 part minus its expansion.
-  cdf += weight * (p.k1 * inv1 + k2 * (g * (inv2 - p.F0 - p.F1 * x) + dv * inv3));
-  // ∇_{r_o}: -k1 d/|d|^3 + (1-k1)(-2|v| d/|d|^4 + v/|d|^3 - 3 (d.v) d/|d|^5)
-  grad += weight * (-p.k1 * inv3 * d + k2 * (g * (-2.0 * inv2 * inv2 * d - p.Fv0 - p.Fv1 * x) +
-                                             inv3 * v - 3.0 * dv * inv3 * inv2 * d));
-}
-
 /// asinh-type term of ∫ sqrt(W^2 x^2 + e^2) dx: (e^2/W) asinh(W x/e), stable for W -> 0, e -> 0.
 inline double speed_log_term(double W, double e, double x) noexcept {
   if (e <= 0.0) return 0.0;
@@ -68,25 +49,64 @@ inline double speed_log_term(double W, double e, double x) noexcept {
   return e * e / W * std::asinh(z);
 }
 
+template <int N>
+using Nodes = Eigen::Array<double, N, 1>;
+
+/// Integrand of CDF and of its gradient at all nodes s of a panel at once (vectorised), with
+/// weights wt (quadrature weight times ds/dvariable).
+template <int N>
+inline void accumulate_nodes(const Pair& p, const Nodes<N>& s, const Nodes<N>& wt, double& cdf,
+                             Vec3& grad) noexcept {
+  const Vec3 c = p.ro - p.a;
+  const Nodes<N> dx = c.x() - s * p.b.x();
+  const Nodes<N> dy = c.y() - s * p.b.y();
+  const Nodes<N> dz = c.z() - s * p.b.z();
+  const Nodes<N> vx = p.vs.x() + s * p.w.x();
+  const Nodes<N> vy = p.vs.y() + s * p.w.y();
+  const Nodes<N> vz = p.vs.z() + s * p.w.z();
+  const Nodes<N> inv2 = (dx * dx + dy * dy + dz * dz).inverse();
+  const Nodes<N> inv1 = inv2.sqrt();
+  const Nodes<N> inv3 = inv1 * inv2;
+  const Nodes<N> g = (vx * vx + vy * vy + vz * vz).sqrt();
+  const Nodes<N> dv = dx * vx + dy * vy + dz * vz;
+  const Nodes<N> x = s - p.s_c;
+  const double k1 = p.k1;
+  const double k2 = 1.0 - p.k1;
+  // eq. (3.3) with |v|(1 + cos) = |v| + d.v/|d|; the |v|/|d|^2 part minus its expansion.
+  cdf += (wt * (k1 * inv1 + k2 * (g * (inv2 - p.F0 - p.F1 * x) + dv * inv3))).sum();
+  // ∇_{r_o}: -k1 d/|d|^3 + (1-k1)(-2|v| d/|d|^4 + v/|d|^3 - 3 (d.v) d/|d|^5)
+  const Nodes<N> cd = wt * (-k1 * inv3 + k2 * (-2.0 * g * inv2 * inv2 - 3.0 * dv * inv3 * inv2));
+  const Nodes<N> cv = wt * (k2 * inv3);
+  const Nodes<N> cg = wt * (k2 * g);
+  const Nodes<N> cx = cg * x;
+  grad.x() += (cd * dx).sum() + (cv * vx).sum() - cg.sum() * p.Fv0.x() - cx.sum() * p.Fv1.x();
+  grad.y() += (cd * dy).sum() + (cv * vy).sum() - cg.sum() * p.Fv0.y() - cx.sum() * p.Fv1.y();
+  grad.z() += (cd * dz).sum() + (cv * vz).sum() - cg.sum() * p.Fv0.z() - cx.sum() * p.Fv1.z();
+}
+
 template <std::size_t N>
 inline void panel_s(const Pair& p, double lo, double hi, const std::array<double, N>& X,
                     const std::array<double, N>& Wt, double& cdf, Vec3& grad) noexcept {
+  constexpr int n = static_cast<int>(N);
   const double half = 0.5 * (hi - lo);
   const double mid = 0.5 * (hi + lo);
-  for (std::size_t k = 0; k < N; ++k)
-    accumulate(p, mid + half * X[k], half * Wt[k], cdf, grad);
+  const Eigen::Map<const Nodes<n>> x(X.data());
+  const Eigen::Map<const Nodes<n>> w(Wt.data());
+  accumulate_nodes<n>(p, mid + half * x, half * w, cdf, grad);
 }
 
 inline void panel_u(const Pair& p, double s_star, double h, double lo, double hi, double& cdf,
                     Vec3& grad) noexcept {
+  constexpr int n = static_cast<int>(kX12.size());
   const double half = 0.5 * (hi - lo);
   const double mid = 0.5 * (hi + lo);
-  for (std::size_t k = 0; k < kX12.size(); ++k) {
-    const double u = mid + half * kX12[k];
-    const double sh = h * std::sinh(u);
-    const double jac = std::sqrt(sh * sh + h * h);  // ds/du = h cosh(u)
-    accumulate(p, s_star + sh, half * kW12[k] * jac, cdf, grad);
-  }
+  const Eigen::Map<const Nodes<n>> x(kX12.data());
+  const Eigen::Map<const Nodes<n>> w(kW12.data());
+  const Nodes<n> E = (mid + half * x).exp();
+  const Nodes<n> Einv = E.inverse();
+  const Nodes<n> sh = (0.5 * h) * (E - Einv);   // h sinh(u)
+  const Nodes<n> jac = (0.5 * h) * (E + Einv);  // ds/du = h cosh(u)
+  accumulate_nodes<n>(p, s_star + sh, (half * w) * jac, cdf, grad);
 }
 
 }  // namespace
