@@ -1,6 +1,9 @@
 // Null-space projection (5.1)-(5.5) and the closed-loop set-point laws (5.13)-(5.20).
 #include "control/nullspace_law.hpp"
 
+#include "control/evasion.hpp"
+#include "control/return_trajectory.hpp"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/SVD>
@@ -211,6 +214,74 @@ TEST(SetPointLaw, NoHeapAllocation) {
     law.step(in, 0.004, out);
   }
   EXPECT_EQ(tcss::test::alloc_count(), before);
+}
+
+TEST(ControlStep, FullPipelineWithRisingAndFallingDangerMakesNoHeapAllocation) {
+  // GIVEN one arm with synthetic kinematics, a person approaching and leaving, and all modules
+  std::mt19937_64 rng(31);
+  ArmKinematics arm;
+  Vec3 p(0, 0, 0.4);
+  for (auto& link : arm.links) {
+    link.r_start_m = p;
+    p += Vec3(0.15, 0.0, 0.02);
+    link.r_end_m = p;
+    link.J_start = PointJacobian::Random() * 0.3;
+    link.J_end = PointJacobian::Random() * 0.3;
+  }
+  arm.J_task = random_jacobian(rng);
+  std::array<Vec3, 64> obstacles{};
+  ImpedanceFilter filter;
+  ConstraintStateMachine csm;
+  ASSERT_TRUE(csm.configure(CsmThresholds{2.0, 4.0, 6.0, 0.1}));
+  SelectionVectors sel;
+  ASSERT_EQ(parse_const_type("222111", sel).error, ConstTypeError::kOk);
+  csm.activate(sel);
+  std::array<ReturnTrajectory, kTaskDim> ret{};
+  NullSpaceLaw law;
+  ArmDanger danger;
+  CsmOutput cso;
+  SetPointInput in;
+  SetPointOutput out;
+  bool suspended = false;
+  bool resumed = false;
+  const std::size_t before = tcss::test::alloc_count();
+  for (int k = 0; k < 3000; ++k) {
+    // the person comes to 2 cm of link 3 and leaves again
+    const double dist = 0.02 + std::abs(1500 - k) * 0.0005;
+    for (std::size_t j = 0; j < obstacles.size(); ++j) {
+      obstacles[j] = arm.links[3].r_end_m + Vec3(0.0, dist + 0.001 * static_cast<double>(j), 0.0);
+    }
+    evaluate_arm_danger(arm, obstacles, 0.5, danger);
+    in.qdot_ev = filter.step(evasive_torques(arm, danger), 0.004);
+    CsmInput ci;
+    ci.cdf = danger.cdf_max;
+    ci.skill_stopped = true;
+    for (std::size_t i = 0; i < 7; ++i)
+      ci.return_done[i] = !ret[i].active();
+    csm.step(ci, cso);
+    suspended = suspended || cso.state == CsmState::kSuspended;
+    resumed = resumed || cso.resumed;
+    for (std::size_t i = 0; i < 7; ++i) {
+      if (cso.return_start[i]) ret[i].start(in.x_k[static_cast<int>(i)], 0.0);
+      if (cso.return_cancel[i]) ret[i].cancel();
+      const ReturnStep st = ret[i].step(0.0, 0.0, 0.004);
+      in.x_ret[static_cast<int>(i)] = st.p;
+      in.xdot_ret[static_cast<int>(i)] = st.v;
+    }
+    in.cs = cso.cs;
+    in.rs = cso.rs;
+    in.modify = cso.modify_set_points;
+    in.J = arm.J_task;
+    in.x_k = arm.J_task * in.q_k;
+    law.step(in, 0.004, out);
+    ASSERT_TRUE(out.q_ref.allFinite());
+    in.q_k = out.q_ref;
+  }
+  // THEN the skill was suspended and resumed, and no heap operation happened
+  EXPECT_EQ(tcss::test::alloc_count(), before);
+  EXPECT_TRUE(suspended);
+  EXPECT_TRUE(resumed);
+  EXPECT_EQ(csm.state(), CsmState::kExecuting);
 }
 
 }  // namespace
