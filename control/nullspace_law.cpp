@@ -26,7 +26,19 @@ void NullSpaceLaw::step(const SetPointInput& in, double dt_s, SetPointOutput& ou
     all_enforced = all_enforced && in.cs[i] != 0;
     any_return = any_return || (in.cs[i] != 0 && in.rs[i]);
   }
-  if (!in.modify || (all_enforced && !any_return) || !(dt_s > 0.0)) {
+  const bool finite = std::isfinite(dt_s) && dt_s > 0.0 && in.q_k.allFinite() &&
+                      in.q_ref_ic.allFinite() && in.qdot_ref_ic.allFinite() && in.x_k.allFinite() &&
+                      in.x_ic.allFinite() && in.J.allFinite() && in.x_ret.allFinite() &&
+                      in.xdot_ret.allFinite() && in.qdot_ev.allFinite();
+  if (in.modify && !finite) {
+    out.q_ref = in.q_k.allFinite() ? in.q_k : in.q_ref_ic;
+    out.qdot_ref.setZero();
+    out.qdot_ev_cs.setZero();
+    out.law = SetPointLaw::kHold;
+    out.projection = ProjectionInfo{};
+    return;
+  }
+  if (!in.modify || (all_enforced && !any_return)) {
     // eqs. (5.6)-(5.7)
     out.q_ref = in.q_ref_ic;
     out.qdot_ref = in.qdot_ref_ic;

@@ -130,6 +130,7 @@ enum class SetPointLaw : std::uint8_t {
   kPassThrough = 0,  ///< eqs. (5.6)-(5.7)
   kEvasion,          ///< eqs. (5.13)-(5.14)
   kReturn,           ///< eqs. (5.19)-(5.20)
+  kHold,             ///< invalid input (dt <= 0 or non-finite values): q_ref = q_k, qdot_ref = 0
 };
 
 struct SetPointInput {
@@ -164,7 +165,9 @@ class NullSpaceLaw {
  public:
   /// K is the diagonal of the error gain matrix (1/s, >= 0); false keeps the old parameters.
   [[nodiscard]] bool configure(const TaskVec& K_diag, const DampingParams& damping) noexcept;
-  /// One step of length dt_s (> 0). Orientation and swivel errors (rows 3..6) are wrapped to
+  /// One step of length dt_s (> 0). Invalid input (dt_s <= 0 or non-finite, or non-finite
+  /// vectors or Jacobian) holds the arm: q_ref = q_k (or q_ref_ic if q_k is not finite),
+  /// qdot_ref = 0, law kHold. Orientation and swivel errors (rows 3..6) are wrapped to
   /// (-pi, pi]; they are differences of XYZ Euler angles used as angular errors, as in the thesis.
   /// @rt_safe
   void step(const SetPointInput& in, double dt_s, SetPointOutput& out) noexcept;

@@ -194,6 +194,23 @@ TEST(SetPointLaw, ClosedLoopConvergesAndReturnsFollowTheirTrajectory) {
   EXPECT_NEAR(x[5], 0.2, 1e-6);
 }
 
+TEST(SetPointLaw, InvalidInputHoldsTheArm) {
+  NullSpaceLaw law;
+  SetPointInput in;
+  in.cs = {1, 1, 1, 0, 0, 0, 0};
+  in.q_k = JointVec::Constant(0.2);
+  in.qdot_ref_ic = JointVec::Constant(1.0);
+  SetPointOutput out;
+  law.step(in, 0.0, out);
+  EXPECT_EQ(out.law, SetPointLaw::kHold);
+  EXPECT_EQ(out.q_ref, in.q_k);
+  EXPECT_EQ(out.qdot_ref, JointVec::Zero());
+  in.J(2, 3) = NAN;
+  law.step(in, 0.004, out);
+  EXPECT_EQ(out.law, SetPointLaw::kHold);
+  EXPECT_TRUE(out.q_ref.allFinite());
+}
+
 TEST(SetPointLaw, WrapAngle) {
   EXPECT_NEAR(wrap_angle(3 * std::numbers::pi / 2), -std::numbers::pi / 2, 1e-12);
   EXPECT_NEAR(wrap_angle(-3 * std::numbers::pi / 2), std::numbers::pi / 2, 1e-12);
