@@ -51,7 +51,7 @@ run: deps build
 
 bench: build
 	@mkdir -p $(BUILD)/bench
-	@set -e; for b in $(BUILD)/bench-bin/*_bench; do \
+	@set -e; for b in $(BUILD)/bin/*_bench; do \
 	  [ -x "$$b" ] || continue; n=$$(basename $$b); echo "== $$n"; \
 	  $$b --benchmark_out=$(BUILD)/bench/$$n.json --benchmark_out_format=json \
 	      --benchmark_repetitions=$${REPS:-5} --benchmark_report_aggregates_only=true; \

@@ -1,5 +1,5 @@
 # Every tests/unit/<name>_test.cpp is one GoogleTest binary; every tests/bench/<name>_bench.cpp
-# one Google Benchmark binary (run by `make bench`, JSON to build/bench/).
+# one Google Benchmark binary (run by `make bench`, JSON to build/bench/). All land in build/bin/.
 include(GoogleTest)
 set(TCSS_TEST_LIBS tcss_sim tcss_firmware tcss_control tcss_drivers tcss_hal)
 
@@ -19,7 +19,6 @@ file(GLOB TCSS_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*_ben
 foreach(src IN LISTS TCSS_BENCHES)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench-bin)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
   target_link_libraries(${name} PRIVATE ${TCSS_TEST_LIBS} benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE TCSS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
