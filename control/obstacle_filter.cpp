@@ -16,8 +16,12 @@ struct CapsuleShape {
   double r;
 };
 
-Vec3 to_vec(const ccd_vec3_t* v) noexcept { return {v->v[0], v->v[1], v->v[2]}; }
-void from_vec(const Vec3& p, ccd_vec3_t* v) noexcept { ccdVec3Set(v, p.x(), p.y(), p.z()); }
+Vec3 to_vec(const ccd_vec3_t* v) noexcept {
+  return {v->v[0], v->v[1], v->v[2]};
+}
+void from_vec(const Vec3& p, ccd_vec3_t* v) noexcept {
+  ccdVec3Set(v, p.x(), p.y(), p.z());
+}
 
 Vec3 unit_or_x(const Vec3& d) noexcept {
   const double n = d.norm();
@@ -39,7 +43,8 @@ void support_box(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) {
   const auto* b = static_cast<const FixtureBox*>(obj);
   const Vec3 d_local = b->T_world_box.linear().transpose() * to_vec(dir);
   Vec3 corner;
-  for (int i = 0; i < 3; ++i) corner[i] = d_local[i] >= 0.0 ? b->half_extents_m[i] : -b->half_extents_m[i];
+  for (int i = 0; i < 3; ++i)
+    corner[i] = d_local[i] >= 0.0 ? b->half_extents_m[i] : -b->half_extents_m[i];
   from_vec(b->T_world_box * corner, out);
 }
 

@@ -37,7 +37,8 @@ void BM_SensingTick96Spots(benchmark::State& state) {
   cell.box_count = 1;
   // 4 boards of 16 spots and 4 of 8: 96 spots; frames pre-encoded with rising counters.
   std::array<std::uint8_t, drivers::ir_board::kMaxBoards> spots{};
-  for (int b = 0; b < 8; ++b) spots[static_cast<std::size_t>(b)] = 16;
+  for (int b = 0; b < 8; ++b)
+    spots[static_cast<std::size_t>(b)] = 16;
   std::vector<hal::CanFrame> frames;
   std::uint8_t counter[8] = {};
   for (int n = 0; n < 48; ++n) {
@@ -46,17 +47,20 @@ void BM_SensingTick96Spots(benchmark::State& state) {
     r.counter = counter[r.board]++ & 15;
     r.count = 2;
     r.reading[0] = {static_cast<std::uint8_t>((n / 8) * 2), static_cast<std::uint16_t>(200 + n)};
-    r.reading[1] = {static_cast<std::uint8_t>((n / 8) * 2 + 1), static_cast<std::uint16_t>(300 + n)};
+    r.reading[1] = {static_cast<std::uint8_t>((n / 8) * 2 + 1),
+                    static_cast<std::uint16_t>(300 + n)};
     hal::CanFrame f;
     (void)drivers::ir_board::encode_reading(r, f);
     frames.push_back(f);
   }
   std::array<std::array<Eigen::Isometry3d, control::kLinks>, 2> T{};
-  for (int a = 0; a < 2; ++a) (void)control::compute_link_frames(model.arms[a], q[a], T[a]);
+  for (int a = 0; a < 2; ++a)
+    (void)control::compute_link_frames(model.arms[a], q[a], T[a]);
   int kept = 0;
   for (auto _ : state) {
     drivers::ir_board::IrBoardsRx rx(spots);  // fresh counters each tick: every frame valid
-    for (const auto& f : frames) rx.on_frame(f);
+    for (const auto& f : frames)
+      rx.on_frame(f);
     for (int i = 0; i < rx.readings(); ++i) {
       const auto& tr = rx.reading(i);
       const int arm = tr.board % 2;

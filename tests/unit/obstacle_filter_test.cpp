@@ -60,8 +60,7 @@ TEST_F(Filter, ABeamHittingTheOwnArmIsDiscarded) {
   const Vec3 mid = 0.5 * (l.r_start_m + l.r_end_m);
   const Vec3 n = (l.r_end_m - l.r_start_m).unitOrthogonal();
   EXPECT_EQ(classify_point(mid + l.radius_m * n, arms, cell, 0.03), PointVerdict::kOwnArm);
-  EXPECT_EQ(classify_point(mid + (l.radius_m + 0.02) * n, arms, cell, 0.03),
-            PointVerdict::kOwnArm);
+  EXPECT_EQ(classify_point(mid + (l.radius_m + 0.02) * n, arms, cell, 0.03), PointVerdict::kOwnArm);
 }
 
 TEST_F(Filter, ATableIsAFixtureAndItsEdgeIsHandledByTheTolerance) {

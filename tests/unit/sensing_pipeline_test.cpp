@@ -1,0 +1,129 @@
+// The sensing path end to end in one process: simulated boards cast their beams at the
+// robot's moving pose, frames travel over an in-memory sensor bus, the firmware's board
+// receiver and sensing stage reconstruct and filter obstacle points.
+//   - an empty cell (only the table the robot stands on): zero points reach the control law
+//     over a whole run, although many beams hit the table and the arms;
+//   - a person standing at a known place: every point lies within 2 cm of the person's surface.
+#include "firmware/sensing.hpp"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "alloc_counter.hpp"
+#include "control/kinematics.hpp"
+#include "hal/memory_can_bus.hpp"
+#include "sim/emulated_main_computer.hpp"
+#include "sim/simulated_boards.hpp"
+
+namespace {
+
+using namespace tcss;
+
+struct Pipeline {
+  control::RobotModel model;
+  hal::FakeClock clock{0};
+  hal::MemoryCanHub hub{"sensor", clock};
+  hal::MemoryCanBus* boards_bus = hub.attach();
+  hal::MemoryCanBus* fw_bus = hub.attach();
+  sim::WorldState world{};
+  control::WorkCell cell{};
+  std::unique_ptr<sim::SimulatedBoards> boards;
+  std::unique_ptr<firmware::SensingStage> sensing;
+  std::unique_ptr<drivers::ir_board::IrBoardsRx> rx;
+  sim::EmulatedMainComputer mc{sim::default_trajectory()};
+  std::uint64_t points = 0, own = 0, fixture = 0, readings = 0, nothing = 0;
+  double worst_person_distance = 0.0;
+
+  Pipeline() {
+    const auto r = control::load_robot_model_file(
+        std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml", model);
+    EXPECT_TRUE(r.ok()) << r.message();
+    // The table the robot stands on: top at z = 0, 1.2 m deep, 1.6 m wide.
+    sim::Box table;
+    table.T_world_box.translation() = sim::Vec3(0.3, 0.0, -0.02);
+    table.half_extents_m = sim::Vec3(0.6, 0.8, 0.02);
+    world.boxes[0] = table;
+    world.box_count = 1;
+    cell.boxes[0].T_world_box = table.T_world_box;
+    cell.boxes[0].half_extents_m = table.half_extents_m;
+    cell.box_count = 1;
+    boards = std::make_unique<sim::SimulatedBoards>(model, sim::SpotModelParams{}, 1234);
+    sensing = std::make_unique<firmware::SensingStage>(model, cell);
+    rx = std::make_unique<drivers::ir_board::IrBoardsRx>(sensing->spots_per_board());
+    rx->start(0);
+  }
+
+  void run(int ticks) {
+    firmware::ObstacleSet set;
+    for (int k = 0; k < ticks; ++k) {
+      const std::int64_t t = static_cast<std::int64_t>(k) * 4'000'000;
+      clock.set_ns(t);
+      std::array<control::JointVec, 2> q{};
+      std::array<control::JointVec, 2> qd{};
+      for (int a = 0; a < 2; ++a) {
+        double qq[7], qqd[7];
+        mc.reference(a, k * 0.004, qq, qqd);
+        for (int j = 0; j < 7; ++j) q[a](j) = qq[j];
+        qd[a].setZero();
+      }
+      boards->step(t, q, world, *boards_bus);
+      hal::CanFrame f;
+      while (fw_bus->try_receive(f) == hal::IoResult::kOk) rx->on_frame(f);
+      rx->update(t);
+      std::array<control::ArmKinematics, 2> arms{};
+      (void)control::compute_robot_kinematics(model, q, qd, arms);
+      sensing->process(*rx, q, arms, t, set);
+      rx->clear_tick();
+      readings += set.readings;
+      own += set.own_arm;
+      fixture += set.fixture;
+      nothing += set.nothing_in_range;
+      points += static_cast<std::uint64_t>(set.count);
+      for (int i = 0; i < set.count; ++i) {
+        double d = 1e9;
+        for (int p = 0; p < world.person_count; ++p) {
+          for (int c = 0; c < world.people[p].part_count; ++c) {
+            d = std::min(d, sim::point_capsule_distance(set.points[i].r_o_m, world.people[p].parts[c]));
+          }
+        }
+        worst_person_distance = std::max(worst_person_distance, std::abs(d));
+      }
+      for (int b = 0; b < 4; ++b) EXPECT_NE(rx->state(b), drivers::LinkState::kStale) << "tick " << k;
+    }
+  }
+};
+
+TEST(SensingPipeline, GivenAnEmptyCellThenNoObstaclePointReachesTheControlLaw) {
+  Pipeline p;
+  p.run(2500);  // 10 s of the streamed trajectory
+  EXPECT_GT(p.readings, 4000u);   // 48 spots at ~26 Hz
+  EXPECT_GT(p.fixture, 100u);     // beams did hit the table...
+  EXPECT_EQ(p.points, 0u);        // ...and the filter explained every one of them
+  std::printf("empty cell: %llu readings, %llu on the table, %llu on the arms, %llu nothing\n",
+              static_cast<unsigned long long>(p.readings), static_cast<unsigned long long>(p.fixture),
+              static_cast<unsigned long long>(p.own), static_cast<unsigned long long>(p.nothing));
+}
+
+TEST(SensingPipeline, GivenAPersonStandingInFrontThenPointsLieOnThePerson) {
+  Pipeline p;
+  p.world.people[0] = sim::standing_person(sim::Vec3(0.55, 0.15, 0.0));
+  p.world.person_count = 1;
+  p.run(1250);
+  EXPECT_GT(p.points, 20u);
+  EXPECT_LE(p.worst_person_distance, 0.02);
+  std::printf("person: %llu points, worst distance from the person's surface %.1f mm\n",
+              static_cast<unsigned long long>(p.points), p.worst_person_distance * 1e3);
+}
+
+TEST(SensingPipeline, TheSensingStageAllocatesNothing) {
+  Pipeline p;
+  p.world.people[0] = sim::standing_person(sim::Vec3(0.55, 0.15, 0.0));
+  p.world.person_count = 1;
+  p.run(10);
+  const test::AllocCounter counter;
+  p.run(200);
+  EXPECT_EQ(counter.allocations(), 0);
+}
+
+}  // namespace
