@@ -1,0 +1,696 @@
+// Dense strictly convex QP solver for the chapter-6 problems (eq. (6.4), (6.10), (6.12)):
+//
+//   min_x  ½ xᵀQx + fᵀx   s.t.  A x = b,  C x ≤ d,  lb ≤ x ≤ ub.
+//
+// Equalities are eliminated first by the null-space reduction of section 6.4.1,
+// x = A†b + N y with N an orthonormal basis of the null space of A (rank-revealing QR of Aᵀ,
+// so redundant equality rows are detected and dropped, inconsistent ones reported
+// infeasible). The reduced problem in y, whose inequalities are C and the bounds (folded into
+// one list of rows), is solved by the dual active-set method of Goldfarb and Idnani (1983):
+// Cholesky of the reduced Hessian once per call, then Givens updates of a QR factorisation of
+// the active normals. Warm start re-uses the previous optimal active set. Everything is
+// statically sized by the template parameters; solve() does not allocate and does not throw.
+// docs/qp-solver.md explains the algorithm, tolerances, statuses and the iteration bound.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/QR>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+namespace tcss::control {
+
+namespace qp_detail {
+/// Eigen storage option for a bounded matrix (Eigen insists on row-major for 1×N maxima).
+constexpr int options(int max_rows, int max_cols, bool row_major = false) {
+  if (max_rows == 1 && max_cols != 1) return Eigen::RowMajor;
+  if (max_cols == 1 && max_rows != 1) return Eigen::ColMajor;
+  return row_major ? Eigen::RowMajor : Eigen::ColMajor;
+}
+}  // namespace qp_detail
+
+enum class QpStatus : std::uint8_t {
+  kOptimal,         ///< x is the minimiser; constraints hold within the documented tolerances
+  kInfeasible,      ///< no x satisfies the constraints (x is not meaningful)
+  kIterationLimit,  ///< the add/drop step bound was hit; x is NOT a solution, do not use it
+  kInvalidInput,    ///< sizes mismatch, NaN, lb > ub is NOT this (infeasible), Q not SPD
+};
+
+/// "optimal", "infeasible", "iteration_limit", "invalid_input".
+[[nodiscard]] const char* to_string(QpStatus status) noexcept;
+
+struct QpSettings {
+  /// Bound on the dual active-set steps (each addition or removal of a row with its step is
+  /// one). Hitting it returns kIterationLimit. The warm-start phase before them is bounded by
+  /// construction (at most kMaxN factor updates each way) and not counted here.
+  int max_iterations = 200;
+  /// A row counts as satisfied when its slack is ≥ -feasibility_tol·max(1, |d_i|, ‖c_i‖·‖x‖).
+  double feasibility_tol = 1e-12;
+  /// An equality row whose pivot is below rank_tol·(largest pivot) is taken as redundant.
+  double rank_tol = 1e-10;
+  /// Redundant equality rows must then hold within equality_tol·max(1, ‖b‖∞) or the problem
+  /// is reported infeasible.
+  double equality_tol = 1e-10;
+  /// A new active normal is linearly dependent on the active ones when the part of L⁻¹n
+  /// outside their span is below dependence_tol·‖L⁻¹n‖.
+  double dependence_tol = 1e-12;
+  /// Q must be symmetric within symmetry_tol·max|Q_ij|.
+  double symmetry_tol = 1e-12;
+  /// Q is positive definite when every Cholesky pivot² ≥ pd_tol·max Q_ii.
+  double pd_tol = 1e-12;
+  /// Added to Q's diagonal before the solve (0: none). Only for callers with a merely
+  /// semi-definite Q who accept the slightly perturbed problem; the objective reported is
+  /// always that of the caller's Q.
+  double regularisation = 0.0;
+};
+
+/// Problem data. Sizes: f has n entries, Q is n×n, A is meq×n with b meq entries (meq may be
+/// 0), C is mi×n with d mi entries (mi may be 0), lb and ub have n entries or none; lb may
+/// hold -inf and ub +inf for one-sided or free variables.
+template <int kMaxN = 14, int kMaxEq = 14, int kMaxIneq = 64>
+struct QpProblem {
+  static constexpr int kMaxVars = kMaxN;
+  static constexpr int kMaxEqRows = kMaxEq;
+  static constexpr int kMaxIneqRows = kMaxIneq;
+  using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxN, 1>;
+  using Hessian = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxN, kMaxN>;
+  using EqMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                              qp_detail::options(kMaxEq, kMaxN), kMaxEq, kMaxN>;
+  using EqVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxEq, 1>;
+  using IneqMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                                qp_detail::options(kMaxIneq, kMaxN), kMaxIneq, kMaxN>;
+  using IneqVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxIneq, 1>;
+
+  Hessian Q;
+  Vec f;
+  EqMat A;
+  EqVec b;
+  IneqMat C;
+  IneqVec d;
+  Vec lb;
+  Vec ub;
+
+  /// Sets every size to n variables, meq equalities, mi inequalities, with bounds (±inf) or
+  /// without; contents are zero. Does not allocate.
+  void resize(int n, int meq, int mi, bool with_bounds) noexcept {
+    Q.setZero(n, n);
+    f.setZero(n);
+    A.setZero(meq, n);
+    b.setZero(meq);
+    C.setZero(mi, n);
+    d.setZero(mi);
+    if (with_bounds) {
+      lb.setConstant(n, -std::numeric_limits<double>::infinity());
+      ub.setConstant(n, std::numeric_limits<double>::infinity());
+    } else {
+      lb.resize(0);
+      ub.resize(0);
+    }
+  }
+};
+
+/// Solution and diagnostics. Multipliers follow the Lagrangian
+///   ½xᵀQx + fᵀx + λᵀ(Ax − b) + μᵀ(Cx − d) + μ_ubᵀ(x − ub) + μ_lbᵀ(lb − x),
+/// so at the optimum Qx + f + Aᵀλ + Cᵀμ + μ_ub − μ_lb = 0 with μ, μ_lb, μ_ub ≥ 0.
+template <int kMaxN = 14, int kMaxEq = 14, int kMaxIneq = 64>
+struct QpResult {
+  using P = QpProblem<kMaxN, kMaxEq, kMaxIneq>;
+  QpStatus status = QpStatus::kInvalidInput;
+  typename P::Vec x;
+  double objective = 0.0;
+  typename P::EqVec lambda_eq;  ///< λ (one per equality row; redundant rows get 0)
+  typename P::IneqVec mu_ineq;  ///< μ (one per row of C)
+  typename P::Vec mu_lb;        ///< μ_lb (size n when bounds were given)
+  typename P::Vec mu_ub;        ///< μ_ub
+  int iterations = 0;           ///< dual active-set steps (adds + drops)
+  int warm_start_rows = 0;      ///< rows kept from the previous active set (no step needed)
+  int active_rows = 0;          ///< inequality/bound rows active at the end
+  int equality_rank = 0;        ///< rank of A found by the reduction
+};
+
+template <int kMaxN = 14, int kMaxEq = 14, int kMaxIneq = 64>
+class QpSolver {
+ public:
+  using Problem = QpProblem<kMaxN, kMaxEq, kMaxIneq>;
+  using Result = QpResult<kMaxN, kMaxEq, kMaxIneq>;
+  /// Rows of the reduced inequality list: C plus both bounds of every variable.
+  static constexpr int kMaxRows = kMaxIneq + 2 * kMaxN;
+
+  QpSolver() noexcept = default;
+  explicit QpSolver(const QpSettings& settings) noexcept : settings_(settings) {}
+
+  [[nodiscard]] const QpSettings& settings() const noexcept { return settings_; }
+  void set_settings(const QpSettings& settings) noexcept { settings_ = settings; }
+
+  /// Forget the previous active set: the next solve() starts cold.
+  void reset_warm_start() noexcept { warm_count_ = 0; }
+
+  /// Solves `problem` into `result` (result.status is also returned). With `warm_start`, the
+  /// active set of the previous kOptimal solve is tried first (same n required); any row of it
+  /// that is absent, linearly dependent or has a negative multiplier is dropped again.
+  /// @rt_safe
+  [[nodiscard]] QpStatus solve(const Problem& problem, Result& result,
+                               bool warm_start = true) noexcept;
+
+ private:
+  using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxN, 1>;
+  using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxN, kMaxN>;
+  using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                               qp_detail::options(kMaxRows, kMaxN, true), kMaxRows, kMaxN>;
+  using RowVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRows, 1>;
+  using EqT = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                            qp_detail::options(kMaxN, kMaxEq), kMaxN, kMaxEq>;
+  using EqVec = typename Problem::EqVec;
+
+  // Stable identities of rows across calls (for warm start): row i of C is i, the lower bound
+  // of x_j is kMaxIneq + j, the upper bound kMaxIneq + kMaxN + j.
+  static constexpr int kIdLower = kMaxIneq;
+  static constexpr int kIdUpper = kMaxIneq + kMaxN;
+
+  [[nodiscard]] bool validate(const Problem& pr) const noexcept;
+  [[nodiscard]] QpStatus reduce_equalities(const Problem& pr) noexcept;
+  void build_rows(const Problem& pr) noexcept;
+  [[nodiscard]] bool factor_hessian(const Problem& pr) noexcept;
+  /// d_ = Jᵀ n_row; returns whether n_row is independent of the active normals.
+  [[nodiscard]] bool project(int row) noexcept;
+  void add_active(int row, double u) noexcept;
+  void drop_active(int pos) noexcept;
+  /// y and u from the active set alone (the equality-constrained minimiser and multipliers).
+  void solve_on_active_set() noexcept;
+  void warm_start_phase(Result& result) noexcept;
+  [[nodiscard]] QpStatus dual_loop(Result& result) noexcept;
+  void finish(const Problem& pr, Result& result) noexcept;
+  [[nodiscard]] double slack(int row) const noexcept {
+    return p_ == 0 ? -rb_(row) : rows_.row(row).dot(y_) - rb_(row);
+  }
+  [[nodiscard]] double tolerance(int row) const noexcept {
+    const double scale = std::max({1.0, std::abs(rb_(row)), row_norm_(row) * y_norm_});
+    return settings_.feasibility_tol * scale;
+  }
+
+  QpSettings settings_{};
+  int n_ = 0;    // variables
+  int meq_ = 0;  // equality rows given
+  int rank_ = 0;
+  int p_ = 0;  // reduced variables (n - rank)
+  int m_ = 0;  // reduced inequality rows
+  bool reduced_ = false;
+
+  // Section 6.4.1 reduction: x = x0 + Z y, x0 = A†b, Z orthonormal null-space basis.
+  Eigen::ColPivHouseholderQR<EqT> qr_eq_;
+  Mat qfull_;
+  Mat Z_;
+  Vec x0_;
+  Vec Qx0_;
+  Mat QZ_;
+
+  // Reduced problem: min ½yᵀGy + aᵀy s.t. rows_·y ≥ rb_ (Goldfarb–Idnani sign convention).
+  Mat G_;
+  Vec a_;
+  Eigen::LLT<Mat> llt_;
+  RowMat rows_;
+  RowVec rb_;
+  RowVec row_norm_;
+  std::array<std::int16_t, kMaxRows> row_id_{};
+  std::array<std::int16_t, kMaxRows> row_of_id_{};
+  std::array<bool, kMaxRows> is_active_{};
+
+  // Goldfarb–Idnani state: J = L⁻ᵀQ_f with L⁻¹N_A = Q_f [R; 0]; active rows and multipliers.
+  Mat J_;
+  Mat R_;
+  std::array<int, kMaxN> active_{};
+  std::array<double, kMaxN> u_{};
+  int q_ = 0;
+  Vec y_;
+  Vec y_unc_;
+  double y_norm_ = 0.0;
+  Vec dvec_;
+  Vec z_;
+  Vec r_;
+  Vec tmp_;
+  double dvec_norm_ = 0.0;
+  double d2_norm_ = 0.0;
+  int iterations_ = 0;
+
+  // Warm start: identities of the last optimal active set.
+  std::array<std::int16_t, kMaxN> warm_ids_{};
+  int warm_count_ = 0;
+  int warm_n_ = -1;
+};
+
+// ---- implementation (header-only template; qp_solver.cpp instantiates the firmware size) ----
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::validate(const Problem& pr) const noexcept {
+  const Eigen::Index n = pr.f.size();
+  if (n < 1 || pr.Q.rows() != n || pr.Q.cols() != n) return false;
+  if (pr.A.rows() > 0 && pr.A.cols() != n) return false;
+  if (pr.b.size() != pr.A.rows()) return false;
+  if (pr.C.rows() > 0 && pr.C.cols() != n) return false;
+  if (pr.d.size() != pr.C.rows()) return false;
+  if ((pr.lb.size() != 0 && pr.lb.size() != n) || (pr.ub.size() != 0 && pr.ub.size() != n)) {
+    return false;
+  }
+  if (!pr.Q.allFinite() || !pr.f.allFinite() || !pr.A.allFinite() || !pr.b.allFinite() ||
+      !pr.C.allFinite() || !pr.d.allFinite()) {
+    return false;
+  }
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  for (Eigen::Index j = 0; j < pr.lb.size(); ++j) {
+    if (std::isnan(pr.lb(j)) || pr.lb(j) == kInf) return false;
+  }
+  for (Eigen::Index j = 0; j < pr.ub.size(); ++j) {
+    if (std::isnan(pr.ub(j)) || pr.ub(j) == -kInf) return false;
+  }
+  const double q_max = pr.Q.cwiseAbs().maxCoeff();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index j = i + 1; j < n; ++j) {
+      if (std::abs(pr.Q(i, j) - pr.Q(j, i)) > settings_.symmetry_tol * q_max) return false;
+    }
+  }
+  return true;
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::factor_hessian(const Problem& pr) noexcept {
+  // Q must be positive definite (the firmware's Q = diag weights is). Checked on the full Q,
+  // then the reduced Hessian G = NᵀQN (section 6.4.1) is factored for the dual method.
+  G_ = pr.Q;
+  G_.diagonal().array() += settings_.regularisation;
+  llt_.compute(G_);
+  const double diag_max = G_.diagonal().maxCoeff();
+  if (llt_.info() != Eigen::Success || !(diag_max > 0.0)) return false;
+  const double pivot_min = llt_.matrixLLT().diagonal().minCoeff();
+  if (!(pivot_min * pivot_min >= settings_.pd_tol * diag_max)) return false;
+  if (!reduced_) {
+    a_ = pr.f;
+    return true;
+  }
+  // Q_new = NᵀQN, f_new = NᵀQ(A†b) + Nᵀf (section 6.4.1).
+  QZ_.noalias() = G_ * Z_;
+  Qx0_.noalias() = G_ * x0_;
+  Qx0_ += pr.f;
+  G_.resize(p_, p_);
+  if (p_ == 0) {
+    a_.resize(0);
+    return true;
+  }
+  G_.noalias() = Z_.transpose() * QZ_;
+  a_.noalias() = Z_.transpose() * Qx0_;
+  llt_.compute(G_);
+  if (llt_.info() != Eigen::Success) return false;
+  const double g_pivot_min = llt_.matrixLLT().diagonal().minCoeff();
+  return g_pivot_min * g_pivot_min >= settings_.pd_tol * G_.diagonal().maxCoeff();
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr) noexcept {
+  rank_ = 0;
+  reduced_ = meq_ > 0;
+  p_ = n_;
+  if (!reduced_) return QpStatus::kOptimal;
+  // Rank-revealing QR of Aᵀ: Aᵀ P = Q_a R_a. The first `rank` columns of Q_a span the row space
+  // of A, the remaining ones are the orthonormal null-space basis N of section 6.4.1.
+  qr_eq_.compute(pr.A.transpose());
+  const auto& qr = qr_eq_.matrixQR();
+  const int kmax = std::min(n_, meq_);
+  const double pivot0 = kmax > 0 ? std::abs(qr(0, 0)) : 0.0;
+  if (pivot0 > 0.0) {
+    while (rank_ < kmax && std::abs(qr(rank_, rank_)) > settings_.rank_tol * pivot0)
+      ++rank_;
+  }
+  qfull_ = qr_eq_.householderQ();
+  p_ = n_ - rank_;
+  Z_ = qfull_.rightCols(p_);
+  // x0 = A†b: the minimum-norm solution Q₁w with R₁₁ᵀw = (Pᵀb)₁.
+  EqVec pb = qr_eq_.colsPermutation().transpose() * pr.b;
+  tmp_ = pb.head(rank_);
+  qr.topLeftCorner(rank_, rank_)
+      .template triangularView<Eigen::Upper>()
+      .transpose()
+      .solveInPlace(tmp_);
+  x0_.noalias() = qfull_.leftCols(rank_) * tmp_;
+  // Redundant rows must agree with the independent ones.
+  double worst = 0.0;
+  for (int i = 0; i < meq_; ++i) {
+    worst = std::max(worst, std::abs(pr.A.row(i).dot(x0_) - pr.b(i)));
+  }
+  const double b_max = pr.b.size() > 0 ? pr.b.cwiseAbs().maxCoeff() : 0.0;
+  if (!(worst <= settings_.equality_tol * std::max(1.0, b_max))) return QpStatus::kInfeasible;
+  return QpStatus::kOptimal;
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+void QpSolver<kMaxN, kMaxEq, kMaxIneq>::build_rows(const Problem& pr) noexcept {
+  // Every inequality in Goldfarb–Idnani form n_iᵀy ≥ b_i over the reduced variables y.
+  const int mi = static_cast<int>(pr.C.rows());
+  int count = 0;
+  for (int i = 0; i < mi; ++i)
+    ++count;
+  for (Eigen::Index j = 0; j < pr.lb.size(); ++j)
+    count += std::isfinite(pr.lb(j)) ? 1 : 0;
+  for (Eigen::Index j = 0; j < pr.ub.size(); ++j)
+    count += std::isfinite(pr.ub(j)) ? 1 : 0;
+  m_ = count;
+  rows_.resize(m_, p_);
+  rb_.resize(m_);
+  row_norm_.resize(m_);
+  row_of_id_.fill(-1);
+  int k = 0;
+  // C x ≤ d  →  −C N y ≥ −(d − C x0).
+  for (int i = 0; i < mi; ++i, ++k) {
+    if (reduced_) {
+      if (p_ > 0) rows_.row(k).noalias() = -(pr.C.row(i) * Z_);
+      rb_(k) = pr.C.row(i).dot(x0_) - pr.d(i);
+    } else {
+      rows_.row(k) = -pr.C.row(i);
+      rb_(k) = -pr.d(i);
+    }
+    row_id_[k] = static_cast<std::int16_t>(i);
+  }
+  // x_j ≥ lb_j  →  N_j y ≥ lb_j − x0_j.
+  for (int j = 0; j < static_cast<int>(pr.lb.size()); ++j) {
+    if (!std::isfinite(pr.lb(j))) continue;
+    if (reduced_) {
+      if (p_ > 0) rows_.row(k) = Z_.row(j);
+      rb_(k) = pr.lb(j) - x0_(j);
+    } else {
+      rows_.row(k).setZero();
+      rows_(k, j) = 1.0;
+      rb_(k) = pr.lb(j);
+    }
+    row_id_[k] = static_cast<std::int16_t>(kIdLower + j);
+    ++k;
+  }
+  // x_j ≤ ub_j  →  −N_j y ≥ x0_j − ub_j.
+  for (int j = 0; j < static_cast<int>(pr.ub.size()); ++j) {
+    if (!std::isfinite(pr.ub(j))) continue;
+    if (reduced_) {
+      if (p_ > 0) rows_.row(k) = -Z_.row(j);
+      rb_(k) = x0_(j) - pr.ub(j);
+    } else {
+      rows_.row(k).setZero();
+      rows_(k, j) = -1.0;
+      rb_(k) = -pr.ub(j);
+    }
+    row_id_[k] = static_cast<std::int16_t>(kIdUpper + j);
+    ++k;
+  }
+  for (int i = 0; i < m_; ++i) {
+    row_norm_(i) = p_ > 0 ? rows_.row(i).norm() : 0.0;
+    row_of_id_[static_cast<std::size_t>(row_id_[i])] = static_cast<std::int16_t>(i);
+    is_active_[i] = false;
+  }
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::project(int row) noexcept {
+  // d = Jᵀn = [d1; d2]; d1 are the coordinates along the active normals, d2 the rest.
+  dvec_.noalias() = J_.transpose() * rows_.row(row).transpose();
+  dvec_norm_ = dvec_.norm();
+  d2_norm_ = dvec_.tail(p_ - q_).norm();
+  return dvec_norm_ > 0.0 && d2_norm_ > settings_.dependence_tol * dvec_norm_;
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+void QpSolver<kMaxN, kMaxEq, kMaxIneq>::add_active(int row, double u) noexcept {
+  // Givens rotations zero d(q+1..p-1) into d(q); the same rotations applied to J's columns keep
+  // Jᵀ N_A = [R; 0]. Precondition: project(row) was the last factorisation call and q < p.
+  for (int j = p_ - 1; j > q_; --j) {
+    const double a = dvec_(j - 1);
+    const double b = dvec_(j);
+    if (b == 0.0) continue;
+    const double h = std::hypot(a, b);
+    const double c = a / h;
+    const double s = b / h;
+    dvec_(j - 1) = h;
+    dvec_(j) = 0.0;
+    for (int k = 0; k < p_; ++k) {
+      const double t1 = J_(k, j - 1);
+      const double t2 = J_(k, j);
+      J_(k, j - 1) = c * t1 + s * t2;
+      J_(k, j) = -s * t1 + c * t2;
+    }
+  }
+  R_.col(q_).head(q_ + 1) = dvec_.head(q_ + 1);
+  active_[static_cast<std::size_t>(q_)] = row;
+  u_[static_cast<std::size_t>(q_)] = u;
+  is_active_[static_cast<std::size_t>(row)] = true;
+  ++q_;
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+void QpSolver<kMaxN, kMaxEq, kMaxIneq>::drop_active(int pos) noexcept {
+  // Remove column `pos` of R; Givens rotations on rows (i, i+1) restore the upper triangle and
+  // are applied to J's columns i, i+1 as well.
+  is_active_[static_cast<std::size_t>(active_[static_cast<std::size_t>(pos)])] = false;
+  for (int i = pos; i < q_ - 1; ++i) {
+    active_[static_cast<std::size_t>(i)] = active_[static_cast<std::size_t>(i + 1)];
+    u_[static_cast<std::size_t>(i)] = u_[static_cast<std::size_t>(i + 1)];
+    R_.col(i).head(i + 2) = R_.col(i + 1).head(i + 2);
+  }
+  --q_;
+  for (int i = pos; i < q_; ++i) {
+    const double a = R_(i, i);
+    const double b = R_(i + 1, i);
+    if (b == 0.0) continue;
+    const double h = std::hypot(a, b);
+    const double c = a / h;
+    const double s = b / h;
+    R_(i, i) = h;
+    R_(i + 1, i) = 0.0;
+    for (int k = i + 1; k < q_; ++k) {
+      const double t1 = R_(i, k);
+      const double t2 = R_(i + 1, k);
+      R_(i, k) = c * t1 + s * t2;
+      R_(i + 1, k) = -s * t1 + c * t2;
+    }
+    for (int k = 0; k < p_; ++k) {
+      const double t1 = J_(k, i);
+      const double t2 = J_(k, i + 1);
+      J_(k, i) = c * t1 + s * t2;
+      J_(k, i + 1) = -s * t1 + c * t2;
+    }
+  }
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+void QpSolver<kMaxN, kMaxEq, kMaxIneq>::solve_on_active_set() noexcept {
+  // With G⁻¹N_A = J₁R and N_AᵀG⁻¹N_A = RᵀR, the minimiser on the active set is
+  //   y = y_unc + J₁R⁻ᵀc,  u = R⁻¹R⁻ᵀc,  c = b_A − N_Aᵀy_unc.
+  tmp_.resize(q_);
+  for (int j = 0; j < q_; ++j) {
+    const int row = active_[static_cast<std::size_t>(j)];
+    tmp_(j) = rb_(row) - rows_.row(row).dot(y_unc_);
+  }
+  R_.topLeftCorner(q_, q_).template triangularView<Eigen::Upper>().transpose().solveInPlace(tmp_);
+  y_ = y_unc_;
+  y_.noalias() += J_.leftCols(q_) * tmp_;
+  R_.topLeftCorner(q_, q_).template triangularView<Eigen::Upper>().solveInPlace(tmp_);
+  for (int j = 0; j < q_; ++j)
+    u_[static_cast<std::size_t>(j)] = tmp_(j);
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+void QpSolver<kMaxN, kMaxEq, kMaxIneq>::warm_start_phase(Result& result) noexcept {
+  // At most kMaxN additions (q < p) and as many removals: bounded without the step counter.
+  for (int k = 0; k < warm_count_ && q_ < p_; ++k) {
+    const int row = row_of_id_[static_cast<std::size_t>(warm_ids_[static_cast<std::size_t>(k)])];
+    if (row < 0 || is_active_[static_cast<std::size_t>(row)]) continue;
+    if (!project(row)) continue;
+    add_active(row, 0.0);
+    ++result.warm_start_rows;
+  }
+  if (q_ == 0) return;
+  // Keep only a dual-feasible subset: the minimiser on the active set with u ≥ 0 is a valid
+  // starting pair (x, A) for the dual method.
+  for (;;) {
+    solve_on_active_set();
+    int worst = -1;
+    double u_min = 0.0;
+    for (int j = 0; j < q_; ++j) {
+      if (u_[static_cast<std::size_t>(j)] < u_min) {
+        u_min = u_[static_cast<std::size_t>(j)];
+        worst = j;
+      }
+    }
+    if (worst < 0) return;
+    drop_active(worst);
+    --result.warm_start_rows;
+  }
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::dual_loop(Result& /*result*/) noexcept {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  for (;;) {
+    // Step 1: the most violated row, by slack over ‖n_i‖.
+    y_norm_ = p_ > 0 ? y_.template lpNorm<Eigen::Infinity>() : 0.0;
+    int pick = -1;
+    double worst = 0.0;
+    for (int i = 0; i < m_; ++i) {
+      if (is_active_[static_cast<std::size_t>(i)]) continue;
+      const double s = slack(i);
+      if (s >= -tolerance(i)) continue;
+      const double v = s / std::max(row_norm_(i), 1e-300);
+      if (v < worst) {
+        worst = v;
+        pick = i;
+      }
+    }
+    if (pick < 0) return QpStatus::kOptimal;
+    double u_plus = 0.0;
+    // Step 2: primal and dual directions, partial or full step, until `pick` joins the set.
+    for (;;) {
+      if (iterations_ >= settings_.max_iterations) return QpStatus::kIterationLimit;
+      const bool independent = project(pick);
+      // z = J₂d₂ (primal direction), r = R⁻¹d₁ (change of the active multipliers).
+      if (independent) z_.noalias() = J_.rightCols(p_ - q_) * dvec_.tail(p_ - q_);
+      r_ = dvec_.head(q_);
+      R_.topLeftCorner(q_, q_).template triangularView<Eigen::Upper>().solveInPlace(r_);
+      const double r_tol = q_ > 0 ? 1e-14 * (1.0 + r_.cwiseAbs().maxCoeff()) : 0.0;
+      double t1 = kInf;  // largest dual step keeping u ≥ 0
+      int drop = -1;
+      for (int j = 0; j < q_; ++j) {
+        if (r_(j) > r_tol) {
+          const double ratio = u_[static_cast<std::size_t>(j)] / r_(j);
+          if (ratio < t1) {
+            t1 = ratio;
+            drop = j;
+          }
+        }
+      }
+      const double t2 = independent ? -slack(pick) / (d2_norm_ * d2_norm_) : kInf;
+      if (t1 == kInf && t2 == kInf) return QpStatus::kInfeasible;  // no step can fix `pick`
+      const double t = std::min(t1, t2);
+      if (t2 < kInf) y_.noalias() += t * z_;
+      for (int j = 0; j < q_; ++j)
+        u_[static_cast<std::size_t>(j)] -= t * r_(j);
+      u_plus += t;
+      ++iterations_;
+      if (t2 <= t1) {
+        add_active(pick, u_plus);
+        break;
+      }
+      u_[static_cast<std::size_t>(drop)] = 0.0;
+      drop_active(drop);
+    }
+  }
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+void QpSolver<kMaxN, kMaxEq, kMaxIneq>::finish(const Problem& pr, Result& res) noexcept {
+  if (reduced_) {
+    res.x = x0_;
+    if (p_ > 0) res.x.noalias() += Z_ * y_;
+  } else {
+    res.x = y_;
+  }
+  res.objective = 0.5 * res.x.dot(pr.Q * res.x) + pr.f.dot(res.x);
+  res.mu_ineq.setZero(pr.C.rows());
+  res.mu_lb.setZero(pr.lb.size());
+  res.mu_ub.setZero(pr.ub.size());
+  for (int j = 0; j < q_; ++j) {
+    const int id = row_id_[static_cast<std::size_t>(active_[static_cast<std::size_t>(j)])];
+    const double u = u_[static_cast<std::size_t>(j)];
+    if (id < kIdLower) {
+      res.mu_ineq(id) = u;
+    } else if (id < kIdUpper) {
+      res.mu_lb(id - kIdLower) = u;
+    } else {
+      res.mu_ub(id - kIdUpper) = u;
+    }
+  }
+  res.active_rows = q_;
+  res.equality_rank = rank_;
+  res.lambda_eq.setZero(meq_);
+  if (rank_ > 0) {
+    // Aᵀλ = g with g = −(Qx + f + Cᵀμ + μ_ub − μ_lb): λ = P [R₁₁⁻¹(Q_aᵀg)₁; 0].
+    Vec g = -(pr.Q * res.x + pr.f);
+    if (pr.C.rows() > 0) g.noalias() -= pr.C.transpose() * res.mu_ineq;
+    if (pr.ub.size() > 0) g -= res.mu_ub;
+    if (pr.lb.size() > 0) g += res.mu_lb;
+    tmp_.noalias() = qfull_.leftCols(rank_).transpose() * g;
+    qr_eq_.matrixQR()
+        .topLeftCorner(rank_, rank_)
+        .template triangularView<Eigen::Upper>()
+        .solveInPlace(tmp_);
+    EqVec lam_perm = EqVec::Zero(meq_);
+    lam_perm.head(rank_) = tmp_;
+    res.lambda_eq = qr_eq_.colsPermutation() * lam_perm;
+  }
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::solve(const Problem& pr, Result& res,
+                                                  bool warm_start) noexcept {
+  res.iterations = 0;
+  res.warm_start_rows = 0;
+  res.active_rows = 0;
+  res.equality_rank = 0;
+  res.objective = 0.0;
+  iterations_ = 0;
+  q_ = 0;
+  const auto fail = [&](QpStatus status) noexcept {
+    res.status = status;
+    res.iterations = iterations_;
+    warm_count_ = 0;
+    return status;
+  };
+  if (!validate(pr)) {
+    res.x.setZero(std::clamp<Eigen::Index>(pr.f.size(), 0, kMaxN));
+    return fail(QpStatus::kInvalidInput);
+  }
+  n_ = static_cast<int>(pr.f.size());
+  meq_ = static_cast<int>(pr.A.rows());
+  res.x.setZero(n_);
+  if (pr.lb.size() > 0 && pr.ub.size() > 0) {
+    for (int j = 0; j < n_; ++j) {
+      if (pr.lb(j) > pr.ub(j)) return fail(QpStatus::kInfeasible);
+    }
+  }
+  if (reduce_equalities(pr) == QpStatus::kInfeasible) {
+    // The Q check still decides between invalid input and infeasibility.
+    reduced_ = false;
+    p_ = n_;
+    return fail(factor_hessian(pr) ? QpStatus::kInfeasible : QpStatus::kInvalidInput);
+  }
+  if (!factor_hessian(pr)) return fail(QpStatus::kInvalidInput);
+  build_rows(pr);
+  // Unconstrained minimiser y = −G⁻¹a, J = L⁻ᵀ, no active rows.
+  J_.setIdentity(p_, p_);
+  R_.setZero(p_, p_);
+  y_.resize(p_);
+  dvec_.resize(p_);
+  z_.setZero(p_);
+  if (p_ > 0) {
+    y_unc_ = -a_;
+    llt_.solveInPlace(y_unc_);
+    llt_.matrixU().solveInPlace(J_);
+  } else {
+    y_unc_.resize(0);
+  }
+  y_ = y_unc_;
+  if (warm_start && warm_n_ == n_) warm_start_phase(res);
+  const QpStatus status = dual_loop(res);
+  finish(pr, res);
+  res.iterations = iterations_;
+  res.status = status;
+  if (status != QpStatus::kOptimal) {
+    warm_count_ = 0;
+    return status;
+  }
+  for (int j = 0; j < q_; ++j) {
+    warm_ids_[static_cast<std::size_t>(j)] =
+        row_id_[static_cast<std::size_t>(active_[static_cast<std::size_t>(j)])];
+  }
+  warm_count_ = q_;
+  warm_n_ = n_;
+  return status;
+}
+
+}  // namespace tcss::control
