@@ -52,6 +52,12 @@ struct QpSettings {
   double feasibility_tol = 1e-12;
   /// An equality row whose pivot is below rank_tol·(largest pivot) is taken as redundant.
   double rank_tol = 1e-10;
+  /// A violated row that no step can repair (its normal depends on the active ones with no
+  /// multiplier to trade) makes the problem infeasible only if its violation exceeds
+  /// infeasibility_tol·(the same scale); smaller ones, the rounding left at degenerate vertices
+  /// where more than p rows meet, are accepted and the row is skipped. Skipped rows are checked
+  /// again at the end and re-enter if they have grown past this tolerance.
+  double infeasibility_tol = 1e-10;
   /// Redundant equality rows must then hold within equality_tol·max(1, ‖b‖∞) or the problem
   /// is reported infeasible.
   double equality_tol = 1e-10;
@@ -187,6 +193,9 @@ class QpSolver {
   [[nodiscard]] double slack(int row) const noexcept {
     return p_ == 0 ? -rb_(row) : rows_.row(row).dot(y_) - rb_(row);
   }
+  [[nodiscard]] double infeasibility_factor() const noexcept {
+    return std::max(1.0, settings_.infeasibility_tol / settings_.feasibility_tol);
+  }
   [[nodiscard]] double tolerance(int row) const noexcept {
     const double scale = std::max({1.0, std::abs(rb_(row)), row_norm_(row) * y_norm_});
     return settings_.feasibility_tol * scale;
@@ -218,6 +227,7 @@ class QpSolver {
   std::array<std::int16_t, kMaxRows> row_id_{};
   std::array<std::int16_t, kMaxRows> row_of_id_{};
   std::array<bool, kMaxRows> is_active_{};
+  std::array<bool, kMaxRows> skipped_{};
 
   // Goldfarb–Idnani state: J = L⁻ᵀQ_f with L⁻¹N_A = Q_f [R; 0]; active rows and multipliers.
   Mat J_;
@@ -404,6 +414,7 @@ void QpSolver<kMaxN, kMaxEq, kMaxIneq>::build_rows(const Problem& pr) noexcept {
     row_norm_(i) = p_ > 0 ? rows_.row(i).norm() : 0.0;
     row_of_id_[static_cast<std::size_t>(row_id_[i])] = static_cast<std::int16_t>(i);
     is_active_[i] = false;
+    skipped_[i] = false;
   }
 }
 
@@ -536,6 +547,10 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::dual_loop(Result& /*result*/) noexce
       if (is_active_[static_cast<std::size_t>(i)]) continue;
       const double s = slack(i);
       if (s >= -tolerance(i)) continue;
+      if (skipped_[static_cast<std::size_t>(i)]) {
+        if (s >= -tolerance(i) * infeasibility_factor()) continue;
+        skipped_[static_cast<std::size_t>(i)] = false;  // grown past the margin: take it again
+      }
       const double v = s / std::max(row_norm_(i), 1e-300);
       if (v < worst) {
         worst = v;
@@ -565,7 +580,12 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::dual_loop(Result& /*result*/) noexce
         }
       }
       const double t2 = independent ? -slack(pick) / (d2_norm_ * d2_norm_) : kInf;
-      if (t1 == kInf && t2 == kInf) return QpStatus::kInfeasible;  // no step can fix `pick`
+      if (t1 == kInf && t2 == kInf) {
+        // No step can repair `pick`: infeasible, unless the violation is only rounding.
+        if (slack(pick) < -tolerance(pick) * infeasibility_factor()) return QpStatus::kInfeasible;
+        skipped_[static_cast<std::size_t>(pick)] = true;
+        break;
+      }
       const double t = std::min(t1, t2);
       if (t2 < kInf) y_.noalias() += t * z_;
       for (int j = 0; j < q_; ++j)
