@@ -15,7 +15,6 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
-#include <Eigen/QR>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -181,6 +180,30 @@ class QpSolver {
   [[nodiscard]] QpStatus reduce_equalities(const Problem& pr) noexcept;
   void build_rows(const Problem& pr) noexcept;
   [[nodiscard]] bool factor_hessian(const Problem& pr) noexcept;
+  /// v ← Q_a v = H_0 ⋯ H_{r−1} v.
+  template <typename V>
+  void apply_q(V&& v) const noexcept {
+    for (int k = rank_ - 1; k >= 0; --k) {
+      double dot = 0.0;
+      for (int i = k; i < n_; ++i)
+        dot += V_(i, k) * v(i);
+      dot *= beta_[static_cast<std::size_t>(k)];
+      for (int i = k; i < n_; ++i)
+        v(i) -= dot * V_(i, k);
+    }
+  }
+  /// v ← Q_aᵀ v.
+  template <typename V>
+  void apply_qt(V&& v) const noexcept {
+    for (int k = 0; k < rank_; ++k) {
+      double dot = 0.0;
+      for (int i = k; i < n_; ++i)
+        dot += V_(i, k) * v(i);
+      dot *= beta_[static_cast<std::size_t>(k)];
+      for (int i = k; i < n_; ++i)
+        v(i) -= dot * V_(i, k);
+    }
+  }
   /// d_ = Jᵀ n_row; returns whether n_row is independent of the active normals.
   [[nodiscard]] bool project(int row) noexcept;
   void add_active(int row, double u) noexcept;
@@ -210,8 +233,10 @@ class QpSolver {
   bool reduced_ = false;
 
   // Section 6.4.1 reduction: x = x0 + Z y, x0 = A†b, Z orthonormal null-space basis.
-  Eigen::ColPivHouseholderQR<EqT> qr_eq_;
-  Mat qfull_;
+  EqT H_;  // R_a in its upper triangle
+  EqT V_;  // Householder vectors v_k in rows k..n−1 of column k
+  std::array<double, kMaxN> beta_{};
+  std::array<int, kMaxEq> perm_{};
   Mat Z_;
   Vec x0_;
   Vec Qx0_;
@@ -265,8 +290,16 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::validate(const Problem& pr) const noexce
   if ((pr.lb.size() != 0 && pr.lb.size() != n) || (pr.ub.size() != 0 && pr.ub.size() != n)) {
     return false;
   }
-  if (!pr.Q.allFinite() || !pr.f.allFinite() || !pr.A.allFinite() || !pr.b.allFinite() ||
-      !pr.C.allFinite() || !pr.d.allFinite()) {
+  // x − x is 0 for finite x and NaN for ±inf and NaN; one pass over each contiguous array.
+  const auto finite = [](const double* data, Eigen::Index size) noexcept {
+    double acc = 0.0;
+    for (Eigen::Index i = 0; i < size; ++i)
+      acc += data[i] - data[i];
+    return acc == 0.0;
+  };
+  if (!finite(pr.Q.data(), pr.Q.size()) || !finite(pr.f.data(), pr.f.size()) ||
+      !finite(pr.A.data(), pr.A.size()) || !finite(pr.b.data(), pr.b.size()) ||
+      !finite(pr.C.data(), pr.C.size()) || !finite(pr.d.data(), pr.d.size())) {
     return false;
   }
   constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -276,13 +309,16 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::validate(const Problem& pr) const noexce
   for (Eigen::Index j = 0; j < pr.ub.size(); ++j) {
     if (std::isnan(pr.ub(j)) || pr.ub(j) == -kInf) return false;
   }
-  const double q_max = pr.Q.cwiseAbs().maxCoeff();
-  for (Eigen::Index i = 0; i < n; ++i) {
-    for (Eigen::Index j = i + 1; j < n; ++j) {
-      if (std::abs(pr.Q(i, j) - pr.Q(j, i)) > settings_.symmetry_tol * q_max) return false;
+  double q_max = 0.0;
+  double asym_max = 0.0;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    q_max = std::max(q_max, std::abs(pr.Q(j, j)));
+    for (Eigen::Index i = j + 1; i < n; ++i) {
+      q_max = std::max(q_max, std::abs(pr.Q(i, j)));
+      asym_max = std::max(asym_max, std::abs(pr.Q(i, j) - pr.Q(j, i)));
     }
   }
-  return true;
+  return asym_max <= settings_.symmetry_tol * q_max;
 }
 
 template <int kMaxN, int kMaxEq, int kMaxIneq>
@@ -291,19 +327,38 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::factor_hessian(const Problem& pr) noexce
   // then the reduced Hessian G = NᵀQN (section 6.4.1) is factored for the dual method.
   G_ = pr.Q;
   G_.diagonal().array() += settings_.regularisation;
-  llt_.compute(G_);
   const double diag_max = G_.diagonal().maxCoeff();
-  if (llt_.info() != Eigen::Success || !(diag_max > 0.0)) return false;
-  const double pivot_min = llt_.matrixLLT().diagonal().minCoeff();
-  if (!(pivot_min * pivot_min >= settings_.pd_tol * diag_max)) return false;
-  if (!reduced_) {
-    a_ = pr.f;
-    return true;
+  if (!(diag_max > 0.0)) return false;
+  // A diagonal Q (the weighted cost (6.1) of the firmware) is positive definite exactly when
+  // its diagonal is; then NᵀQN is a row scaling of N and the full Cholesky is skipped.
+  bool diagonal = true;
+  for (int j = 0; j < n_ && diagonal; ++j) {
+    for (int i = 0; i < n_; ++i) {
+      if (i != j && G_(i, j) != 0.0) {
+        diagonal = false;
+        break;
+      }
+    }
   }
-  // Q_new = NᵀQN, f_new = NᵀQ(A†b) + Nᵀf (section 6.4.1).
-  QZ_.noalias() = G_ * Z_;
-  Qx0_.noalias() = G_ * x0_;
-  Qx0_ += pr.f;
+  if (diagonal && reduced_) {
+    if (!(G_.diagonal().minCoeff() >= settings_.pd_tol * diag_max)) return false;
+    // Q_new = NᵀQN, f_new = NᵀQ(A†b) + Nᵀf (section 6.4.1).
+    QZ_.noalias() = G_.diagonal().asDiagonal() * Z_;
+    Qx0_ = G_.diagonal().cwiseProduct(x0_) + pr.f;
+  } else {
+    llt_.compute(G_);
+    if (llt_.info() != Eigen::Success) return false;
+    const double pivot_min = llt_.matrixLLT().diagonal().minCoeff();
+    if (!(pivot_min * pivot_min >= settings_.pd_tol * diag_max)) return false;
+    if (!reduced_) {
+      a_ = pr.f;
+      return true;
+    }
+    // Q_new = NᵀQN, f_new = NᵀQ(A†b) + Nᵀf (section 6.4.1).
+    QZ_.noalias() = G_ * Z_;
+    Qx0_.noalias() = G_ * x0_;
+    Qx0_ += pr.f;
+  }
   G_.resize(p_, p_);
   if (p_ == 0) {
     a_.resize(0);
@@ -323,27 +378,74 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
   reduced_ = meq_ > 0;
   p_ = n_;
   if (!reduced_) return QpStatus::kOptimal;
-  // Rank-revealing QR of Aᵀ: Aᵀ P = Q_a R_a. The first `rank` columns of Q_a span the row space
-  // of A, the remaining ones are the orthonormal null-space basis N of section 6.4.1.
-  qr_eq_.compute(pr.A.transpose());
-  const auto& qr = qr_eq_.matrixQR();
+  // Rank-revealing QR of Aᵀ by Householder reflections with column pivoting: Aᵀ P = Q_a R_a,
+  // Q_a = H_0 ⋯ H_{r−1}, H_k = I − β_k v_k v_kᵀ. The first r columns of Q_a span the row space
+  // of A, the remaining ones are the orthonormal null-space basis N of section 6.4.1. It stops
+  // once the largest remaining column is below rank_tol·(first pivot): those rows are redundant.
+  // (Hand-written: for these sizes Eigen's blocked ColPivHouseholderQR costs several times more.)
+  H_ = pr.A.transpose();
+  V_.resize(n_, std::min(n_, meq_));
+  for (int j = 0; j < meq_; ++j)
+    perm_[static_cast<std::size_t>(j)] = j;
   const int kmax = std::min(n_, meq_);
-  const double pivot0 = kmax > 0 ? std::abs(qr(0, 0)) : 0.0;
-  if (pivot0 > 0.0) {
-    while (rank_ < kmax && std::abs(qr(rank_, rank_)) > settings_.rank_tol * pivot0)
-      ++rank_;
+  double pivot0 = 0.0;
+  for (int k = 0; k < kmax; ++k) {
+    int best = k;
+    double best_norm2 = -1.0;
+    for (int j = k; j < meq_; ++j) {
+      double s2 = 0.0;
+      for (int i = k; i < n_; ++i)
+        s2 += H_(i, j) * H_(i, j);
+      if (s2 > best_norm2) {
+        best_norm2 = s2;
+        best = j;
+      }
+    }
+    const double norm = std::sqrt(best_norm2);
+    if (k == 0) pivot0 = norm;
+    if (!(norm > settings_.rank_tol * pivot0) || norm == 0.0) break;
+    if (best != k) {
+      H_.col(k).swap(H_.col(best));
+      std::swap(perm_[static_cast<std::size_t>(k)], perm_[static_cast<std::size_t>(best)]);
+    }
+    // v = x − α e_1 with α = −sign(x_0)‖x‖ (no cancellation), β = 2 / vᵀv.
+    const double alpha = H_(k, k) > 0.0 ? -norm : norm;
+    double vtv = 0.0;
+    for (int i = k; i < n_; ++i) {
+      const double vi = i == k ? H_(k, k) - alpha : H_(i, k);
+      V_(i, k) = vi;
+      vtv += vi * vi;
+    }
+    beta_[static_cast<std::size_t>(k)] = vtv > 0.0 ? 2.0 / vtv : 0.0;
+    H_(k, k) = alpha;
+    for (int i = k + 1; i < n_; ++i)
+      H_(i, k) = 0.0;
+    for (int j = k + 1; j < meq_; ++j) {
+      double dot = 0.0;
+      for (int i = k; i < n_; ++i)
+        dot += V_(i, k) * H_(i, j);
+      dot *= beta_[static_cast<std::size_t>(k)];
+      for (int i = k; i < n_; ++i)
+        H_(i, j) -= dot * V_(i, k);
+    }
+    ++rank_;
   }
-  qfull_ = qr_eq_.householderQ();
   p_ = n_ - rank_;
-  Z_ = qfull_.rightCols(p_);
-  // x0 = A†b: the minimum-norm solution Q₁w with R₁₁ᵀw = (Pᵀb)₁.
-  EqVec pb = qr_eq_.colsPermutation().transpose() * pr.b;
-  tmp_ = pb.head(rank_);
-  qr.topLeftCorner(rank_, rank_)
-      .template triangularView<Eigen::Upper>()
-      .transpose()
-      .solveInPlace(tmp_);
-  x0_.noalias() = qfull_.leftCols(rank_) * tmp_;
+  // N = Q_a [0; I]: the reflectors applied to the last p unit vectors (Q_a is never formed).
+  Z_.setZero(n_, p_);
+  for (int j = 0; j < p_; ++j) {
+    Z_(rank_ + j, j) = 1.0;
+    apply_q(Z_.col(j));
+  }
+  // x0 = A†b: the minimum-norm solution Q₁w with R₁₁ᵀw = (Pᵀb)₁ (forward substitution).
+  x0_.setZero(n_);
+  for (int i = 0; i < rank_; ++i) {
+    double w = pr.b(perm_[static_cast<std::size_t>(i)]);
+    for (int k = 0; k < i; ++k)
+      w -= H_(k, i) * x0_(k);
+    x0_(i) = w / H_(i, i);
+  }
+  apply_q(x0_);
   // Redundant rows must agree with the independent ones.
   double worst = 0.0;
   for (int i = 0; i < meq_; ++i) {
@@ -634,14 +736,15 @@ void QpSolver<kMaxN, kMaxEq, kMaxIneq>::finish(const Problem& pr, Result& res) n
     if (pr.C.rows() > 0) g.noalias() -= pr.C.transpose() * res.mu_ineq;
     if (pr.ub.size() > 0) g -= res.mu_ub;
     if (pr.lb.size() > 0) g += res.mu_lb;
-    tmp_.noalias() = qfull_.leftCols(rank_).transpose() * g;
-    qr_eq_.matrixQR()
-        .topLeftCorner(rank_, rank_)
-        .template triangularView<Eigen::Upper>()
-        .solveInPlace(tmp_);
-    EqVec lam_perm = EqVec::Zero(meq_);
-    lam_perm.head(rank_) = tmp_;
-    res.lambda_eq = qr_eq_.colsPermutation() * lam_perm;
+    apply_qt(g);
+    for (int i = rank_ - 1; i >= 0; --i) {
+      double v = g(i);
+      for (int k = i + 1; k < rank_; ++k)
+        v -= H_(i, k) * g(k);
+      g(i) = v / H_(i, i);
+    }
+    for (int i = 0; i < rank_; ++i)
+      res.lambda_eq(perm_[static_cast<std::size_t>(i)]) = g(i);
   }
 }
 
