@@ -1,0 +1,51 @@
+#include "control/joint_limits.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tcss::control {
+
+double braking_velocity_limit(double distance_rad, double decel_radps2, double dt_s) noexcept {
+  if (!(distance_rad > 0.0) || !(decel_radps2 > 0.0) || !(dt_s > 0.0)) return 0.0;
+  // v²/(2a) + vΔt − s = 0  →  v = a(−Δt + √(Δt² + 2s/a)), written as 2s / (Δt + √(Δt² + 2s/a))
+  // to avoid cancellation when s is small.
+  const double root = std::sqrt(dt_s * dt_s + 2.0 * distance_rad / decel_radps2);
+  return 2.0 * distance_rad / (dt_s + root);
+}
+
+JointBoundStatus next_velocity_bounds(const JointLimits& l, double q_rad, double qd_radps,
+                                      double dt_s, VelocityBounds& out) noexcept {
+  out = VelocityBounds{};
+  const bool valid =
+      dt_s > 0.0 && l.q_min_rad < l.q_max_rad && l.qd_min_radps <= 0.0 && l.qd_max_radps >= 0.0 &&
+      l.qdd_min_radps2 < 0.0 && l.qdd_max_radps2 > 0.0 && std::isfinite(dt_s) &&
+      std::isfinite(l.q_min_rad) && std::isfinite(l.q_max_rad) && std::isfinite(l.qd_min_radps) &&
+      std::isfinite(l.qd_max_radps) && std::isfinite(l.qdd_min_radps2) &&
+      std::isfinite(l.qdd_max_radps2) && std::isfinite(q_rad) && std::isfinite(qd_radps);
+  if (!valid) return JointBoundStatus::kInvalidLimits;
+  // eq. (6.2), acceleration: q̈_min ≤ (q̇_{k+1} − q̇_k)/Δt ≤ q̈_max.
+  const double acc_lo = qd_radps + l.qdd_min_radps2 * dt_s;
+  const double acc_hi = qd_radps + l.qdd_max_radps2 * dt_s;
+  // eq. (6.2), velocity and position.
+  double lo = std::max({l.qd_min_radps, (l.q_min_rad - q_rad) / dt_s, acc_lo});
+  double hi = std::min({l.qd_max_radps, (l.q_max_rad - q_rad) / dt_s, acc_hi});
+  // Fig. 6.1: toward q_max the joint brakes with q̈_min, toward q_min with q̈_max.
+  hi = std::min(hi, braking_velocity_limit(l.q_max_rad - q_rad, -l.qdd_min_radps2, dt_s));
+  lo = std::max(lo, -braking_velocity_limit(q_rad - l.q_min_rad, l.qdd_max_radps2, dt_s));
+  // From a state reached under these bounds lo ≤ hi holds exactly; rounding at the braking
+  // boundary may leave lo above hi by a few ulps, which is not a real conflict.
+  constexpr double kRoundingRadps = 1e-12;
+  if (lo > hi && lo - hi <= kRoundingRadps * (1.0 + std::abs(hi))) lo = hi;
+  if (lo <= hi) {
+    out.lo_radps = lo;
+    out.hi_radps = hi;
+    return JointBoundStatus::kOk;
+  }
+  // Outside the invariant region: brake as hard as the acceleration limits allow.
+  const double brake = std::clamp(0.0, acc_lo, acc_hi);
+  out.lo_radps = brake;
+  out.hi_radps = brake;
+  return JointBoundStatus::kBrakingOnly;
+}
+
+}  // namespace tcss::control

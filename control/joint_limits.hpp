@@ -1,0 +1,80 @@
+// Joint kinematic limits of section 6.2.1 as bounds on the next joint velocity q̇_{k+1}, the
+// decision variable of the chapter-6 QPs (eq. (6.2)):
+//
+//   position      q_min ≤ q_k + q̇_{k+1}Δt ≤ q_max
+//   velocity      q̇_min ≤ q̇_{k+1} ≤ q̇_max
+//   acceleration  q̈_min ≤ (q̇_{k+1} − q̇_k)/Δt ≤ q̈_max
+//   braking       the position-dependent velocity bound of Fig. 6.1: after the step the joint
+//                 must still be able to stop before its limit with the deceleration it has,
+//                 q_k + q̇_{k+1}Δt + q̇²_{k+1}/(2a) ≤ q_max (and mirrored at q_min).
+//
+// The braking bound uses the continuous stopping distance v²/(2a), which bounds the discrete
+// one (velocities v − aΔt, v − 2aΔt, … held for Δt each) from above. With it the feasible
+// region is invariant: from any state reached under these bounds, the next interval is not
+// empty (braking by aΔt keeps the braking bound, see docs/qp-solver.md), so the acceleration
+// bound "keeps the next step feasible" as section 6.2.1 asks.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+
+namespace tcss::control {
+
+/// Limits of one joint. Require q_min < q_max, q̇_min ≤ 0 ≤ q̇_max, q̈_min < 0 < q̈_max.
+struct JointLimits {
+  double q_min_rad = 0.0;
+  double q_max_rad = 0.0;
+  double qd_min_radps = 0.0;
+  double qd_max_radps = 0.0;
+  double qdd_min_radps2 = 0.0;
+  double qdd_max_radps2 = 0.0;
+};
+
+/// Interval for q̇_{k+1}.
+struct VelocityBounds {
+  double lo_radps = 0.0;
+  double hi_radps = 0.0;
+};
+
+enum class JointBoundStatus : std::uint8_t {
+  kOk,             ///< lo ≤ hi: every limit and the braking bound can be met
+  kBrakingOnly,    ///< the state is outside the feasible region (e.g. started beyond a limit):
+                   ///< lo = hi = the velocity of strongest braking the acceleration allows
+  kInvalidLimits,  ///< limits or Δt malformed (NaN, empty ranges, Δt ≤ 0): lo = hi = 0
+};
+
+/// Largest v ≥ 0 with vΔt + v²/(2a) ≤ distance (0 when distance ≤ 0): the speed toward a limit
+/// `distance` away that still leaves room to stop with deceleration a (Fig. 6.1).
+/// @rt_safe
+[[nodiscard]] double braking_velocity_limit(double distance_rad, double decel_radps2,
+                                            double dt_s) noexcept;
+
+/// Bounds on q̇_{k+1} for one joint at position q_k and velocity q̇_k (the last set point).
+/// @rt_safe
+[[nodiscard]] JointBoundStatus next_velocity_bounds(const JointLimits& limits, double q_rad,
+                                                    double qd_radps, double dt_s,
+                                                    VelocityBounds& out) noexcept;
+
+/// The same for every joint of a vector (e.g. 7 of one arm, 14 of both, eq. (6.10)/(6.12)):
+/// lb/ub get the bounds; returns the worst status over the joints.
+/// @rt_safe
+template <typename DerivedQ, typename DerivedQd, typename DerivedL, typename DerivedU,
+          typename Limits>
+[[nodiscard]] JointBoundStatus next_velocity_bounds(const Limits& limits,
+                                                    const Eigen::MatrixBase<DerivedQ>& q_rad,
+                                                    const Eigen::MatrixBase<DerivedQd>& qd_radps,
+                                                    double dt_s, Eigen::MatrixBase<DerivedL>& lb,
+                                                    Eigen::MatrixBase<DerivedU>& ub) noexcept {
+  JointBoundStatus worst = JointBoundStatus::kOk;
+  for (Eigen::Index j = 0; j < q_rad.size(); ++j) {
+    VelocityBounds b;
+    const JointBoundStatus s =
+        next_velocity_bounds(limits[static_cast<std::size_t>(j)], q_rad(j), qd_radps(j), dt_s, b);
+    if (static_cast<int>(s) > static_cast<int>(worst)) worst = s;
+    lb(j) = b.lo_radps;
+    ub(j) = b.hi_radps;
+  }
+  return worst;
+}
+
+}  // namespace tcss::control
