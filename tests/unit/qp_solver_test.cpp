@@ -189,6 +189,61 @@ TEST(QpSolver, InfeasibleBoxAndHalfPlaneIsDetected) {
   EXPECT_EQ(solver.solve(pr, r), QpStatus::kInfeasible);
 }
 
+TEST(QpSolver, DegenerateVertexWithMoreTightRowsThanVariables) {
+  // GIVEN min ½‖x − (2, 2)‖² with x0 ≤ 1, x1 ≤ 1, x0 + x1 ≤ 2, x0 + 2x1 ≤ 3 (all tight at (1, 1))
+  Problem pr;
+  pr.resize(2, 0, 2, true);
+  pr.Q.setIdentity();
+  pr.f << -2.0, -2.0;
+  pr.ub << 1.0, 1.0;
+  pr.C << 1.0, 1.0, 1.0, 2.0;
+  pr.d << 2.0, 3.0;
+  Solver solver;
+  Result r;
+  // THEN optimal at the vertex with consistent multipliers
+  ASSERT_EQ(solver.solve(pr, r), QpStatus::kOptimal);
+  EXPECT_NEAR(r.x(0), 1.0, 1e-14);
+  EXPECT_NEAR(r.x(1), 1.0, 1e-14);
+  EXPECT_LE(kkt_residual(pr, r), 1e-13);
+  // AND with an equality x0 = x1 on top (one reduced variable, four tight rows)
+  pr.resize(2, 1, 2, true);
+  pr.Q.setIdentity();
+  pr.f << -2.0, -2.0;
+  pr.A << 1.0, -1.0;
+  pr.b << 0.0;
+  pr.ub << 1.0, 1.0;
+  pr.C << 1.0, 1.0, 1.0, 2.0;
+  pr.d << 2.0, 3.0;
+  ASSERT_EQ(solver.solve(pr, r), QpStatus::kOptimal);
+  EXPECT_NEAR(r.x(0), 1.0, 1e-14);
+  EXPECT_NEAR(r.x(1), 1.0, 1e-14);
+  EXPECT_LE(kkt_residual(pr, r), 1e-13);
+}
+
+TEST(QpSolver, WarmStartSurvivesAChangeOfProblemShape) {
+  // GIVEN a warm solver that last solved a 14-variable problem with many active rows
+  std::mt19937_64 rng(31);
+  Problem big;
+  random_problem(rng, 14, 5, 30, big);
+  big.f *= 10.0;
+  Solver solver;
+  Result r;
+  ASSERT_EQ(solver.solve(big, r), QpStatus::kOptimal);
+  ASSERT_GT(r.active_rows, 0);
+  // WHEN it solves problems with fewer rows or other sizes, warm
+  Solver cold;
+  Result rc;
+  for (int trial = 0; trial < 50; ++trial) {
+    Problem pr;
+    const int n = trial % 2 == 0 ? 14 : 1 + trial % 13;
+    random_problem(rng, n, trial % (n + 1), trial % 7, pr);
+    ASSERT_EQ(solver.solve(pr, r, true), QpStatus::kOptimal) << "trial " << trial;
+    ASSERT_EQ(cold.solve(pr, rc, false), QpStatus::kOptimal) << "trial " << trial;
+    // THEN the answers equal the cold ones
+    EXPECT_LE((r.x - rc.x).cwiseAbs().maxCoeff(), 1e-9) << "trial " << trial;
+  }
+}
+
 TEST(QpSolver, InvalidInputIsReported) {
   Solver solver;
   Result r;
