@@ -183,26 +183,21 @@ class QpSolver {
   /// v ← Q_a v = H_0 ⋯ H_{r−1} v.
   template <typename V>
   void apply_q(V&& v) const noexcept {
-    for (int k = rank_ - 1; k >= 0; --k) {
-      double dot = 0.0;
-      for (int i = k; i < n_; ++i)
-        dot += V_(i, k) * v(i);
-      dot *= beta_[static_cast<std::size_t>(k)];
-      for (int i = k; i < n_; ++i)
-        v(i) -= dot * V_(i, k);
-    }
+    for (int k = rank_ - 1; k >= 0; --k)
+      reflect(k, v);
   }
   /// v ← Q_aᵀ v.
   template <typename V>
   void apply_qt(V&& v) const noexcept {
-    for (int k = 0; k < rank_; ++k) {
-      double dot = 0.0;
-      for (int i = k; i < n_; ++i)
-        dot += V_(i, k) * v(i);
-      dot *= beta_[static_cast<std::size_t>(k)];
-      for (int i = k; i < n_; ++i)
-        v(i) -= dot * V_(i, k);
-    }
+    for (int k = 0; k < rank_; ++k)
+      reflect(k, v);
+  }
+  /// v ← H_k v = v − β_k v_k (v_kᵀ v).
+  template <typename V>
+  void reflect(int k, V& v) const noexcept {
+    const auto vk = V_.col(k).segment(k, n_ - k);
+    auto part = v.segment(k, n_ - k);
+    part -= (beta_[static_cast<std::size_t>(k)] * vk.dot(part)) * vk;
   }
   /// d_ = Jᵀ n_row; returns whether n_row is independent of the active normals.
   [[nodiscard]] bool project(int row) noexcept;
@@ -392,10 +387,9 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
   for (int k = 0; k < kmax; ++k) {
     int best = k;
     double best_norm2 = -1.0;
+    const int len = n_ - k;
     for (int j = k; j < meq_; ++j) {
-      double s2 = 0.0;
-      for (int i = k; i < n_; ++i)
-        s2 += H_(i, j) * H_(i, j);
+      const double s2 = H_.col(j).segment(k, len).squaredNorm();
       if (s2 > best_norm2) {
         best_norm2 = s2;
         best = j;
@@ -410,23 +404,17 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
     }
     // v = x − α e_1 with α = −sign(x_0)‖x‖ (no cancellation), β = 2 / vᵀv.
     const double alpha = H_(k, k) > 0.0 ? -norm : norm;
-    double vtv = 0.0;
-    for (int i = k; i < n_; ++i) {
-      const double vi = i == k ? H_(k, k) - alpha : H_(i, k);
-      V_(i, k) = vi;
-      vtv += vi * vi;
-    }
-    beta_[static_cast<std::size_t>(k)] = vtv > 0.0 ? 2.0 / vtv : 0.0;
+    auto v = V_.col(k).segment(k, len);
+    v = H_.col(k).segment(k, len);
+    v(0) -= alpha;
+    const double vtv = v.squaredNorm();
+    const double beta = vtv > 0.0 ? 2.0 / vtv : 0.0;
+    beta_[static_cast<std::size_t>(k)] = beta;
     H_(k, k) = alpha;
-    for (int i = k + 1; i < n_; ++i)
-      H_(i, k) = 0.0;
+    H_.col(k).segment(k + 1, len - 1).setZero();
     for (int j = k + 1; j < meq_; ++j) {
-      double dot = 0.0;
-      for (int i = k; i < n_; ++i)
-        dot += V_(i, k) * H_(i, j);
-      dot *= beta_[static_cast<std::size_t>(k)];
-      for (int i = k; i < n_; ++i)
-        H_(i, j) -= dot * V_(i, k);
+      auto h = H_.col(j).segment(k, len);
+      h -= (beta * v.dot(h)) * v;
     }
     ++rank_;
   }
