@@ -144,6 +144,8 @@ class QpSolver {
   using Result = QpResult<kMaxN, kMaxEq, kMaxIneq>;
   /// Rows of the reduced inequality list: C plus both bounds of every variable.
   static constexpr int kMaxRows = kMaxIneq + 2 * kMaxN;
+  static_assert(kMaxN >= 1 && kMaxEq >= 1 && kMaxIneq >= 1, "sizes must be positive");
+  static_assert(kMaxRows <= 32767, "row identities are stored as int16");
 
   QpSolver() noexcept = default;
   explicit QpSolver(const QpSettings& settings) noexcept : settings_(settings) {}

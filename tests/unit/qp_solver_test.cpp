@@ -352,10 +352,16 @@ TEST(QpSolver, SolveDoesNotAllocate) {
   problems[7].lb(0) = problems[7].ub(0) + 1.0;  // one infeasible problem among them
   // WHEN solved many times, warm and cold
   const std::size_t before = test::alloc_count();
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  Eigen::internal::set_is_malloc_allowed(false);  // debug builds: Eigen asserts on any malloc
+#endif
   int optimal = 0;
   for (int k = 0; k < 400; ++k) {
     optimal += solver.solve(problems[k % 8], r, (k % 3) != 0) == QpStatus::kOptimal ? 1 : 0;
   }
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  Eigen::internal::set_is_malloc_allowed(true);
+#endif
   const std::size_t after = test::alloc_count();
   // THEN no heap operation happened
   EXPECT_EQ(after - before, 0u);
