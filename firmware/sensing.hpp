@@ -25,24 +25,24 @@ struct ObstaclePoint {
   std::int64_t t_rx_ns = 0;  ///< sample time: the reading's receive time
   std::uint8_t board = 0;
   std::uint8_t spot = 0;
-  std::uint8_t arm = 0;      ///< the arm the spot sits on
+  std::uint8_t arm = 0;  ///< the arm the spot sits on
 };
 
 /// All unexplained obstacle points of one tick, with the story of the others (STYLE.md 6).
 struct ObstacleSet {
   std::uint64_t seq = 0;
-  std::int64_t t_tick_ns = 0;     ///< the tick these readings were assigned to
+  std::int64_t t_tick_ns = 0;  ///< the tick these readings were assigned to
   std::int64_t t_publish_ns = 0;
   std::array<ObstaclePoint, kMaxObstaclePoints> points{};
   int count = 0;
-  std::uint16_t readings = 0;        ///< readings processed this tick
-  std::uint16_t own_arm = 0;         ///< discarded: explained by the robot itself
-  std::uint16_t fixture = 0;         ///< discarded: explained by the work cell
+  std::uint16_t readings = 0;  ///< readings processed this tick
+  std::uint16_t own_arm = 0;   ///< discarded: explained by the robot itself
+  std::uint16_t fixture = 0;   ///< discarded: explained by the work cell
   std::uint16_t nothing_in_range = 0;
-  std::uint16_t too_close = 0;       ///< kept as points at 8 cm
+  std::uint16_t too_close = 0;  ///< kept as points at 8 cm
   std::uint16_t spot_faults = 0;
-  std::uint16_t unmapped = 0;        ///< board/spot not in the robot's layout
-  std::uint16_t overflow = 0;        ///< points beyond kMaxObstaclePoints
+  std::uint16_t unmapped = 0;  ///< board/spot not in the robot's layout
+  std::uint16_t overflow = 0;  ///< points beyond kMaxObstaclePoints
 };
 
 /// Ring between the sensing stage (producer) and the control law (consumer), when they run on
@@ -58,8 +58,8 @@ class SensingStage {
   /// `arms`), into `out`.
   void process(const drivers::ir_board::IrBoardsRx& rx,
                const std::array<control::JointVec, control::kArms>& q_meas,
-               const std::array<control::ArmKinematics, control::kArms>& arms, std::int64_t t_tick_ns,
-               ObstacleSet& out) noexcept;
+               const std::array<control::ArmKinematics, control::kArms>& arms,
+               std::int64_t t_tick_ns, ObstacleSet& out) noexcept;
 
   /// Spots fitted per board, as the robot model wires them (for IrBoardsRx).
   [[nodiscard]] const std::array<std::uint8_t, drivers::ir_board::kMaxBoards>& spots_per_board()

@@ -15,11 +15,11 @@ PersonPose standing_person(const Vec3& feet, double height_m) noexcept {
   auto add = [&](const Vec3& a, const Vec3& b, double r) {
     p.parts[static_cast<std::size_t>(p.part_count++)] = Capsule{feet + s * a, feet + s * b, s * r};
   };
-  add(Vec3(0, 0.1, 0.08), Vec3(0, 0.1, 0.85), 0.07);     // left leg
-  add(Vec3(0, -0.1, 0.08), Vec3(0, -0.1, 0.85), 0.07);   // right leg
+  add(Vec3(0, 0.1, 0.08), Vec3(0, 0.1, 0.85), 0.07);      // left leg
+  add(Vec3(0, -0.1, 0.08), Vec3(0, -0.1, 0.85), 0.07);    // right leg
   add(Vec3(0, 0, 0.95), Vec3(0, 0, 1.40), 0.16);          // torso
   add(Vec3(0, 0, 1.62), Vec3(0, 0, 1.63), 0.11);          // head
-  add(Vec3(0, 0.24, 1.40), Vec3(0, 0.26, 0.85), 0.05);   // left arm
+  add(Vec3(0, 0.24, 1.40), Vec3(0, 0.26, 0.85), 0.05);    // left arm
   add(Vec3(0, -0.24, 1.40), Vec3(0, -0.26, 0.85), 0.05);  // right arm
   (void)up;
   return p;
@@ -40,7 +40,8 @@ SimulatedBoards::SimulatedBoards(const control::RobotModel& model, const SpotMod
   silent_to_.fill(-1);
 }
 
-void SimulatedBoards::silence_board(int board, std::int64_t t_from_ns, std::int64_t t_to_ns) noexcept {
+void SimulatedBoards::silence_board(int board, std::int64_t t_from_ns,
+                                    std::int64_t t_to_ns) noexcept {
   silent_from_[static_cast<std::size_t>(board)] = t_from_ns;
   silent_to_[static_cast<std::size_t>(board)] = t_to_ns;
 }
@@ -60,7 +61,8 @@ int SimulatedBoards::flush_board(int b, std::int64_t t_ns, hal::CanBus& bus, boo
                                      pending_[bi][static_cast<std::size_t>(i)].distance};
     }
     for (int i = r.count; i < pending_count_[bi]; ++i) {
-      pending_[bi][static_cast<std::size_t>(i - r.count)] = pending_[bi][static_cast<std::size_t>(i)];
+      pending_[bi][static_cast<std::size_t>(i - r.count)] =
+          pending_[bi][static_cast<std::size_t>(i)];
     }
     pending_count_[bi] -= r.count;
     if (silent) continue;  // the board is dead: its readings never reach the bus
@@ -80,8 +82,8 @@ int SimulatedBoards::flush_board(int b, std::int64_t t_ns, hal::CanBus& bus, boo
   if (t_ns >= next_status_ns_[bi]) {
     next_status_ns_[bi] += static_cast<std::int64_t>(ir::kStatusPeriodUs) * 1000;
     if (!silent) {
-      ir::StatusFrame s{static_cast<std::uint8_t>(b), status_counter_[bi], 0,
-                        spots_on_board_[bi], 1, 5000, 30};
+      ir::StatusFrame s{
+          static_cast<std::uint8_t>(b), status_counter_[bi], 0, spots_on_board_[bi], 1, 5000, 30};
       hal::CanFrame f;
       if (ir::encode_status(s, f) == drivers::CodecStatus::kOk &&
           bus.try_send(f) == hal::IoResult::kOk) {
@@ -103,7 +105,8 @@ int SimulatedBoards::step(std::int64_t t_ns, const std::array<control::JointVec,
     for (int a = 0; a < control::kArms; ++a) {
       for (int k = 0; k < model_.arms[static_cast<std::size_t>(a)].spot_count; ++k) {
         next_ns_[static_cast<std::size_t>(a)][static_cast<std::size_t>(k)] =
-            t_ns + static_cast<std::int64_t>(rng_.uniform() * static_cast<double>(params_.period_mean_ns));
+            t_ns +
+            static_cast<std::int64_t>(rng_.uniform() * static_cast<double>(params_.period_mean_ns));
       }
     }
     next_status_ns_.fill(t_ns);
@@ -117,7 +120,8 @@ int SimulatedBoards::step(std::int64_t t_ns, const std::array<control::JointVec,
   std::array<std::array<Eigen::Isometry3d, control::kLinks>, control::kArms> T{};
   for (int a = 0; a < control::kArms; ++a) {
     (void)control::compute_link_frames(model_.arms[static_cast<std::size_t>(a)],
-                                       q[static_cast<std::size_t>(a)], T[static_cast<std::size_t>(a)]);
+                                       q[static_cast<std::size_t>(a)],
+                                       T[static_cast<std::size_t>(a)]);
   }
   for (int a = 0; a < control::kArms; ++a) {
     const auto& arm = model_.arms[static_cast<std::size_t>(a)];
@@ -126,8 +130,8 @@ int SimulatedBoards::step(std::int64_t t_ns, const std::array<control::JointVec,
       if (t_ns < due) continue;
       due += next_period_ns(params_, rng_);
       const auto& spot = arm.spots[static_cast<std::size_t>(s)];
-      const Eigen::Isometry3d W = T[static_cast<std::size_t>(a)][static_cast<std::size_t>(spot.link)] *
-                                  spot.T_link_spot;
+      const Eigen::Isometry3d W =
+          T[static_cast<std::size_t>(a)][static_cast<std::size_t>(spot.link)] * spot.T_link_spot;
       const Vec3 o = W.translation();
       const Vec3 d = W.linear().col(2);
       double best = kNoHit;
@@ -136,17 +140,26 @@ int SimulatedBoards::step(std::int64_t t_ns, const std::array<control::JointVec,
         const PersonPose& person = world.people[static_cast<std::size_t>(p)];
         for (int c = 0; c < person.part_count; ++c) {
           const double t = ray_capsule(o, d, person.parts[static_cast<std::size_t>(c)]);
-          if (t < best) { best = t; hit = 1; }
+          if (t < best) {
+            best = t;
+            hit = 1;
+          }
         }
       }
       for (int b = 0; b < world.box_count; ++b) {
         const double t = ray_box(o, d, world.boxes[static_cast<std::size_t>(b)]);
-        if (t < best) { best = t; hit = 2; }
+        if (t < best) {
+          best = t;
+          hit = 2;
+        }
       }
       for (const auto& ak : k) {
         for (const auto& l : ak.links) {
           const double t = ray_capsule(o, d, Capsule{l.r_start_m, l.r_end_m, l.radius_m});
-          if (t > 0.0 && t < best) { best = t; hit = 3; }  // 0: the spot's own shell
+          if (t > 0.0 && t < best) {
+            best = t;
+            hit = 3;
+          }  // 0: the spot's own shell
         }
       }
       SpotTruth& tr = truth_[static_cast<std::size_t>(a)][static_cast<std::size_t>(s)];

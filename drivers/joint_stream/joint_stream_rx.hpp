@@ -31,7 +31,9 @@ struct StreamCounters {
 
 class JointStreamRx {
  public:
-  static constexpr int kMaxPerTick = 8;  ///< samples kept per arm between two take() calls
+  /// Samples kept per arm between two clear_tick() calls: a tick after a long stall (the timer
+  /// skips ahead after 3 catch-up ticks) may take this many set points at once (128 ms).
+  static constexpr int kMaxPerTick = 32;
 
   JointStreamRx(std::uint32_t id_left, std::uint32_t id_right, std::uint16_t data_id_left,
                 std::uint16_t data_id_right, StreamTimeouts timeouts = {}) noexcept;

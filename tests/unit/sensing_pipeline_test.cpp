@@ -64,12 +64,14 @@ struct Pipeline {
       for (int a = 0; a < 2; ++a) {
         double qq[7], qqd[7];
         mc.reference(a, k * 0.004, qq, qqd);
-        for (int j = 0; j < 7; ++j) q[a](j) = qq[j];
+        for (int j = 0; j < 7; ++j)
+          q[a](j) = qq[j];
         qd[a].setZero();
       }
       boards->step(t, q, world, *boards_bus);
       hal::CanFrame f;
-      while (fw_bus->try_receive(f) == hal::IoResult::kOk) rx->on_frame(f);
+      while (fw_bus->try_receive(f) == hal::IoResult::kOk)
+        rx->on_frame(f);
       rx->update(t);
       std::array<control::ArmKinematics, 2> arms{};
       (void)control::compute_robot_kinematics(model, q, qd, arms);
@@ -84,25 +86,28 @@ struct Pipeline {
         double d = 1e9;
         for (int p = 0; p < world.person_count; ++p) {
           for (int c = 0; c < world.people[p].part_count; ++c) {
-            d = std::min(d, sim::point_capsule_distance(set.points[i].r_o_m, world.people[p].parts[c]));
+            d = std::min(
+                d, sim::point_capsule_distance(set.points[i].r_o_m, world.people[p].parts[c]));
           }
         }
         worst_person_distance = std::max(worst_person_distance, std::abs(d));
       }
-      for (int b = 0; b < 4; ++b) EXPECT_NE(rx->state(b), drivers::LinkState::kStale) << "tick " << k;
+      for (int b = 0; b < 4; ++b)
+        EXPECT_NE(rx->state(b), drivers::LinkState::kStale) << "tick " << k;
     }
   }
 };
 
 TEST(SensingPipeline, GivenAnEmptyCellThenNoObstaclePointReachesTheControlLaw) {
   Pipeline p;
-  p.run(2500);  // 10 s of the streamed trajectory
-  EXPECT_GT(p.readings, 4000u);   // 48 spots at ~26 Hz
-  EXPECT_GT(p.fixture, 100u);     // beams did hit the table...
-  EXPECT_EQ(p.points, 0u);        // ...and the filter explained every one of them
+  p.run(2500);                   // 10 s of the streamed trajectory
+  EXPECT_GT(p.readings, 4000u);  // 48 spots at ~26 Hz
+  EXPECT_GT(p.fixture, 100u);    // beams did hit the table...
+  EXPECT_EQ(p.points, 0u);       // ...and the filter explained every one of them
   std::printf("empty cell: %llu readings, %llu on the table, %llu on the arms, %llu nothing\n",
-              static_cast<unsigned long long>(p.readings), static_cast<unsigned long long>(p.fixture),
-              static_cast<unsigned long long>(p.own), static_cast<unsigned long long>(p.nothing));
+              static_cast<unsigned long long>(p.readings),
+              static_cast<unsigned long long>(p.fixture), static_cast<unsigned long long>(p.own),
+              static_cast<unsigned long long>(p.nothing));
 }
 
 TEST(SensingPipeline, GivenAPersonStandingInFrontThenPointsLieOnThePerson) {
