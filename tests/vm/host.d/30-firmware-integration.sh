@@ -38,8 +38,11 @@ if s is not None:
     if s["setpoints_forwarded"] != sent: problems.append(f"forwarded {s['setpoints_forwarded']} of {sent}")
     if c["crc_errors"] != 1: problems.append(f"crc_errors {c['crc_errors']} (1 corrupt frame injected)")
     if c["rx"] != sent + 1: problems.append(f"controller rx {c['rx']}, expected {sent} + 1 injected")
+    timing = (f"(late wake-ups {s['late_wakeups']}, catch-up {s['catch_up_ticks']}, "
+              f"skipped {s['skipped_ticks']}, controller dropped {c['dropped']})")
     result("firmware.host_summary", not problems,
-           "; ".join(problems) or f"socketcan, {sent} forwarded, the injected frame counted as 1 CRC error")
+           "; ".join(problems + [timing]) if problems else
+           f"socketcan, {sent} forwarded, the injected frame counted as 1 CRC error {timing}")
 # candump -L: the controller's frames plus the injected one on 0x100/0x101, the firmware's
 # set points on 0x080/0x081 (at least as many as were sent), feedback on 0x090/0x091.
 ctl = counts.get("100", 0) + counts.get("101", 0)
