@@ -18,18 +18,13 @@ constexpr std::array<double, 6> kX6{-0.93246951420315205, -0.66120938646626448,
                                     0.66120938646626448,  0.93246951420315205};
 constexpr std::array<double, 6> kW6{0.17132449237916975, 0.36076157304813894, 0.46791393457269137,
                                     0.46791393457269137, 0.36076157304813894, 0.17132449237916975};
-constexpr std::array<double, 12> kX12{
-    -0.98156063424671924, -0.9041172563704748,  -0.76990267419430469, -0.58731795428661748,
-    -0.36783149899818018, -0.12523340851146891, 0.12523340851146891,  0.36783149899818018,
-    0.58731795428661748,  0.76990267419430469,  0.9041172563704748,   0.98156063424671924};
-constexpr std::array<double, 12> kW12{
-    0.047175336386512022, 0.10693932599531888, 0.16007832854334611, 0.20316742672306565,
-    0.23349253653835464,  0.24914704581340269, 0.24914704581340269, 0.23349253653835464,
-    0.20316742672306565,  0.16007832854334611, 0.10693932599531888, 0.047175336386512022};
-
 // Tiers by the distance of the obstacle from the segment relative to the link length L.
-constexpr double kNearFactor = 1.0;  // dist < L: sinh-mapped panels, 12 nodes each
+constexpr double kNearFactor = 1.0;  // dist < L: sinh-mapped panels, 6/8/12 nodes each
 constexpr double kMidFactor = 3.0;   // L <= dist < 3 L: 6 nodes per panel, else 4
+// Largest half-length in u of a sinh-mapped panel integrated with 6 and with 8 nodes (12 beyond):
+// ρ^{-2n} <= 1e-9 there (see panel_u_adaptive).
+constexpr double kHalf6 = 0.6;
+constexpr double kHalf8 = 1.1;
 
 /// Everything fixed for one (link, obstacle) pair, shared by all quadrature nodes.
 struct Pair {
@@ -52,24 +47,31 @@ inline double speed_log_term(double W, double e, double x) noexcept {
 template <int N>
 using Nodes = Eigen::Array<double, N, 1>;
 
-/// Integrand of CDF and of its gradient at all nodes s of a panel at once (vectorised), with
-/// weights wt (quadrature weight times ds/dvariable).
+// Positive halves of the symmetric Gauss-Legendre rules used on the sinh-mapped panels.
+constexpr std::array<double, 3> kXp6{0.23861918608319693, 0.66120938646626448, 0.93246951420315205};
+constexpr std::array<double, 3> kWp6{0.46791393457269137, 0.36076157304813894, 0.17132449237916975};
+constexpr std::array<double, 4> kXp8{0.18343464249564980, 0.52553240991632899, 0.79666647741362674,
+                                     0.96028985649753623};
+constexpr std::array<double, 4> kWp8{0.36268378337836198, 0.31370664587788729, 0.22238103445337447,
+                                     0.10122853629037626};
+constexpr std::array<double, 6> kXp12{0.12523340851146891, 0.36783149899818018,
+                                      0.58731795428661748, 0.76990267419430469,
+                                      0.9041172563704748,  0.98156063424671924};
+constexpr std::array<double, 6> kWp12{0.24914704581340269, 0.23349253653835464,
+                                      0.20316742672306565, 0.16007832854334611,
+                                      0.10693932599531888, 0.047175336386512022};
+
+/// Integrand of CDF and of its gradient at all nodes of a panel at once (vectorised): d and v at
+/// the nodes, speed g = |v|, x = s - s_c, weights wt (quadrature weight times ds/dvariable).
 template <int N>
-inline void accumulate_nodes(const Pair& p, const Nodes<N>& s, const Nodes<N>& wt, double& cdf,
-                             Vec3& grad) noexcept {
-  const Vec3 c = p.ro - p.a;
-  const Nodes<N> dx = c.x() - s * p.b.x();
-  const Nodes<N> dy = c.y() - s * p.b.y();
-  const Nodes<N> dz = c.z() - s * p.b.z();
-  const Nodes<N> vx = p.vs.x() + s * p.w.x();
-  const Nodes<N> vy = p.vs.y() + s * p.w.y();
-  const Nodes<N> vz = p.vs.z() + s * p.w.z();
+inline void accumulate(const Pair& p, const Nodes<N>& dx, const Nodes<N>& dy, const Nodes<N>& dz,
+                       const Nodes<N>& vx, const Nodes<N>& vy, const Nodes<N>& vz,
+                       const Nodes<N>& g, const Nodes<N>& x, const Nodes<N>& wt, double& cdf,
+                       Vec3& grad) noexcept {
   const Nodes<N> inv2 = (dx * dx + dy * dy + dz * dz).inverse();
   const Nodes<N> inv1 = inv2.sqrt();
   const Nodes<N> inv3 = inv1 * inv2;
-  const Nodes<N> g = (vx * vx + vy * vy + vz * vz).sqrt();
   const Nodes<N> dv = dx * vx + dy * vy + dz * vz;
-  const Nodes<N> x = s - p.s_c;
   const double k1 = p.k1;
   const double k2 = 1.0 - p.k1;
   // eq. (3.3) with |v|(1 + cos) = |v| + d.v/|d|; the |v|/|d|^2 part minus its expansion.
@@ -78,35 +80,98 @@ inline void accumulate_nodes(const Pair& p, const Nodes<N>& s, const Nodes<N>& w
   const Nodes<N> cd = wt * (-k1 * inv3 + k2 * (-2.0 * g * inv2 * inv2 - 3.0 * dv * inv3 * inv2));
   const Nodes<N> cv = wt * (k2 * inv3);
   const Nodes<N> cg = wt * (k2 * g);
-  const Nodes<N> cx = cg * x;
-  grad.x() += (cd * dx).sum() + (cv * vx).sum() - cg.sum() * p.Fv0.x() - cx.sum() * p.Fv1.x();
-  grad.y() += (cd * dy).sum() + (cv * vy).sum() - cg.sum() * p.Fv0.y() - cx.sum() * p.Fv1.y();
-  grad.z() += (cd * dz).sum() + (cv * vz).sum() - cg.sum() * p.Fv0.z() - cx.sum() * p.Fv1.z();
+  const double sg = cg.sum();
+  const double sx = (cg * x).sum();
+  grad.x() += (cd * dx + cv * vx).sum() - sg * p.Fv0.x() - sx * p.Fv1.x();
+  grad.y() += (cd * dy + cv * vy).sum() - sg * p.Fv0.y() - sx * p.Fv1.y();
+  grad.z() += (cd * dz + cv * vz).sum() - sg * p.Fv0.z() - sx * p.Fv1.z();
 }
 
-template <std::size_t N>
-inline void panel_s(const Pair& p, double lo, double hi, const std::array<double, N>& X,
-                    const std::array<double, N>& Wt, double& cdf, Vec3& grad) noexcept {
-  constexpr int n = static_cast<int>(N);
+/// Nodes at fixed s positions of one link, with everything that does not depend on the
+/// obstacle (link point, velocity, speed) evaluated once per link and cycle.
+template <int N>
+struct FixedNodes {
+  Nodes<N> x, wt, px, py, pz, vx, vy, vz, g;
+};
+
+template <int N, std::size_t M>
+void fill_panel(FixedNodes<N>& f, int offset, double lo, double hi, const std::array<double, M>& X,
+                const std::array<double, M>& Wt, const Vec3& a, const Vec3& b, const Vec3& vs,
+                const Vec3& w, double s_c) noexcept {
   const double half = 0.5 * (hi - lo);
   const double mid = 0.5 * (hi + lo);
-  const Eigen::Map<const Nodes<n>> x(X.data());
-  const Eigen::Map<const Nodes<n>> w(Wt.data());
-  accumulate_nodes<n>(p, mid + half * x, half * w, cdf, grad);
+  for (std::size_t k = 0; k < M; ++k) {
+    const int i = offset + static_cast<int>(k);
+    const double s = mid + half * X[k];
+    const Vec3 r = a + s * b;
+    const Vec3 v = vs + s * w;
+    f.x[i] = s - s_c;
+    f.wt[i] = half * Wt[k];
+    f.px[i] = r.x();
+    f.py[i] = r.y();
+    f.pz[i] = r.z();
+    f.vx[i] = v.x();
+    f.vy[i] = v.y();
+    f.vz[i] = v.z();
+    f.g[i] = v.norm();
+  }
 }
 
-inline void panel_u(const Pair& p, double s_star, double h, double lo, double hi, double& cdf,
+template <int N>
+inline void panel_fixed(const Pair& p, const FixedNodes<N>& f, double& cdf, Vec3& grad) noexcept {
+  const Nodes<N> dx = p.ro.x() - f.px;
+  const Nodes<N> dy = p.ro.y() - f.py;
+  const Nodes<N> dz = p.ro.z() - f.pz;
+  accumulate<N>(p, dx, dy, dz, f.vx, f.vy, f.vz, f.g, f.x, f.wt, cdf, grad);
+}
+
+/// One panel [lo, hi] in u with s = s* + h sinh(u), Gauss-Legendre with 2 M nodes. The nodes are
+/// symmetric about the panel middle, so exp(u) = exp(mid) exp(±half x_k) needs M exponentials.
+template <std::size_t M>
+inline void panel_u(const Pair& p, double s_star, double h, double lo, double hi,
+                    const std::array<double, M>& Xp, const std::array<double, M>& Wp, double& cdf,
                     Vec3& grad) noexcept {
-  constexpr int n = static_cast<int>(kX12.size());
+  constexpr int m = static_cast<int>(M);
+  constexpr int n = 2 * m;
   const double half = 0.5 * (hi - lo);
   const double mid = 0.5 * (hi + lo);
-  const Eigen::Map<const Nodes<n>> x(kX12.data());
-  const Eigen::Map<const Nodes<n>> w(kW12.data());
-  const Nodes<n> E = (mid + half * x).exp();
-  const Nodes<n> Einv = E.inverse();
+  const Eigen::Map<const Nodes<m>> xp(Xp.data());
+  const Eigen::Map<const Nodes<m>> wp(Wp.data());
+  const Nodes<m> ek = (half * xp).exp();
+  const Nodes<m> eki = ek.inverse();
+  const double em = std::exp(mid);
+  const double emi = 1.0 / em;
+  Nodes<n> E, Einv, w;
+  E << em * ek, em * eki;
+  Einv << emi * eki, emi * ek;
+  w << wp, wp;
   const Nodes<n> sh = (0.5 * h) * (E - Einv);   // h sinh(u)
   const Nodes<n> jac = (0.5 * h) * (E + Einv);  // ds/du = h cosh(u)
-  accumulate_nodes<n>(p, s_star + sh, (half * w) * jac, cdf, grad);
+  const Nodes<n> s = s_star + sh;
+  const Vec3 c = p.ro - p.a;
+  const Nodes<n> dx = c.x() - s * p.b.x();
+  const Nodes<n> dy = c.y() - s * p.b.y();
+  const Nodes<n> dz = c.z() - s * p.b.z();
+  const Nodes<n> vx = p.vs.x() + s * p.w.x();
+  const Nodes<n> vy = p.vs.y() + s * p.w.y();
+  const Nodes<n> vz = p.vs.z() + s * p.w.z();
+  const Nodes<n> g = (vx * vx + vy * vy + vz * vz).sqrt();
+  accumulate<n>(p, dx, dy, dz, vx, vy, vz, g, s - p.s_c, (half * w) * jac, cdf, grad);
+}
+
+/// Adaptive order of a sinh-mapped panel from its half-length in u (docs/control-core.md): the
+/// mapped integrand's nearest singularities sit at Im u = ±π/2, so the Gauss-Legendre error
+/// decays like ρ^{-2n} with ρ = π/(4 half) + sqrt(1 + (π/(4 half))^2) per unit panel.
+inline void panel_u_adaptive(const Pair& p, double s_star, double h, double lo, double hi,
+                             double& cdf, Vec3& grad) noexcept {
+  const double half = 0.5 * (hi - lo);
+  if (half <= kHalf6) {
+    panel_u(p, s_star, h, lo, hi, kXp6, kWp6, cdf, grad);
+  } else if (half <= kHalf8) {
+    panel_u(p, s_star, h, lo, hi, kXp8, kWp8, cdf, grad);
+  } else {
+    panel_u(p, s_star, h, lo, hi, kXp12, kWp12, cdf, grad);
+  }
 }
 
 }  // namespace
@@ -133,6 +198,12 @@ struct LinkPre {
   double G0 = 0.0;  // ∫ |v| ds
   double G1 = 0.0;  // ∫ |v| (s - s_c) ds
   bool kink = false;
+  // Fixed-node rules of the far (4 or 4 + 4 nodes) and middle (6 or 6 + 6) tiers, split at the
+  // speed minimum s0 when it lies inside the link.
+  FixedNodes<4> far1;
+  FixedNodes<8> far2;
+  FixedNodes<6> mid1;
+  FixedNodes<12> mid2;
 };
 
 LinkPre precompute(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, const Vec3& v_end,
@@ -162,6 +233,15 @@ LinkPre precompute(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, 
   const double Gx = gs > 0.0 ? (x1 * x1 - x0 * x0) * (g1 * g1 + g1 * g0 + g0 * g0) / (3.0 * gs)
                              : 0.0;  // ∫ |v| (s - s0) ds
   l.G1 = Gx + (l.s0 - l.s_c) * l.G0;
+  if (l.kink) {
+    fill_panel(l.far2, 0, 0.0, l.s0, kX4, kW4, l.a, l.b, l.vs, l.w, l.s_c);
+    fill_panel(l.far2, 4, l.s0, 1.0, kX4, kW4, l.a, l.b, l.vs, l.w, l.s_c);
+    fill_panel(l.mid2, 0, 0.0, l.s0, kX6, kW6, l.a, l.b, l.vs, l.w, l.s_c);
+    fill_panel(l.mid2, 6, l.s0, 1.0, kX6, kW6, l.a, l.b, l.vs, l.w, l.s_c);
+  } else {
+    fill_panel(l.far1, 0, 0.0, 1.0, kX4, kW4, l.a, l.b, l.vs, l.w, l.s_c);
+    fill_panel(l.mid1, 0, 0.0, 1.0, kX6, kW6, l.a, l.b, l.vs, l.w, l.s_c);
+  }
   return l;
 }
 
@@ -222,21 +302,19 @@ CdfSample cdf_at(const LinkPre& l, const Vec3& r_o) noexcept {
     edges[n++] = u_of(1.0);
     std::sort(edges.begin(), edges.begin() + n);
     for (int k = 0; k + 1 < n; ++k) {
-      if (edges[k + 1] > edges[k]) panel_u(p, s_star, h, edges[k], edges[k + 1], cdf, grad);
+      if (edges[k + 1] > edges[k])
+        panel_u_adaptive(p, s_star, h, edges[k], edges[k + 1], cdf, grad);
     }
   } else {
     const bool mid = alpha > 0.0 && dist < kMidFactor * L;
-    const double split = l.kink ? l.s0 : 0.5;
     if (mid && l.kink) {
-      panel_s(p, 0.0, split, kX6, kW6, cdf, grad);
-      panel_s(p, split, 1.0, kX6, kW6, cdf, grad);
+      panel_fixed(p, l.mid2, cdf, grad);
     } else if (mid) {
-      panel_s(p, 0.0, 1.0, kX6, kW6, cdf, grad);
+      panel_fixed(p, l.mid1, cdf, grad);
     } else if (l.kink) {
-      panel_s(p, 0.0, split, kX4, kW4, cdf, grad);
-      panel_s(p, split, 1.0, kX4, kW4, cdf, grad);
+      panel_fixed(p, l.far2, cdf, grad);
     } else {
-      panel_s(p, 0.0, 1.0, kX4, kW4, cdf, grad);
+      panel_fixed(p, l.far1, cdf, grad);
     }
   }
   out.cdf = cdf;

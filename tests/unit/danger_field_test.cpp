@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <random>
@@ -199,6 +200,79 @@ TEST(DangerField, SeededQuadratureWithinOneTenThousandthOfReference) {
   RecordProperty("worst_relative_error", std::to_string(worst));
   std::printf("worst relative CDF error %.3g, gradient %.3g (seed %llu)\n", worst, worst_grad,
               static_cast<unsigned long long>(seed));
+}
+
+TEST(DangerField, AdaptivePanelOrderAtItsWorstGeometry) {
+  // GIVEN obstacles in the near tier (closer than one link length) on a sweep of distances that
+  // crosses the panel-order switch points (sinh-mapped panels of half-length 0.6 and 1.1 in u),
+  // with the foot point at the link tip (one long panel) or inside, and tip velocities that are
+  // equal, opposite (speed minimum inside the link) or zero
+  const Vec3 a(0.1, -0.2, 0.3);
+  const Vec3 dir = Vec3(1, 2, -0.5).normalized();
+  const Vec3 nrm = dir.unitOrthogonal();
+  double worst = 0.0;
+  int cases = 0;
+  for (const double L : {0.05, 0.3, 1.0}) {
+    for (const double s_foot : {0.0, 0.2, 0.5}) {
+      for (int vel = 0; vel < 3; ++vel) {
+        for (int k = 0; k < 8; ++k) {
+          const double h = std::pow(10.0, -2.0 + 2.0 * k / 8.0);  // distance / L in [0.01, 1)
+          const double dist = std::max(h * L, 0.0101);
+          const Vec3 b = a + L * dir;
+          Vec3 vs(0.4, -0.3, 0.2);
+          Vec3 ve = vs;
+          if (vel == 1) ve = -0.9 * vs;
+          if (vel == 2) vs = ve = Vec3::Zero();
+          const Vec3 ro = a + s_foot * L * dir + dist * nrm;
+          const double k1 = (k % 2 == 0 && vel != 2) ? 0.0 : 0.5;
+          // WHEN CDF_i and its gradient are computed
+          const CdfSample smp = link_cdf(a, vs, b, ve, ro, k1);
+          const Reference ref{a, b - a, vs, ve - vs, ro, k1};
+          const double exact = static_cast<double>(reference_integral(ref, 0, 1e-10));
+          Vec3 g;
+          for (int c = 0; c < 3; ++c)
+            g[c] = static_cast<double>(reference_integral(ref, c + 1, 1e-10));
+          // THEN both are within 1e-4 (relative) of the exact integrals
+          const double rel = std::abs(smp.cdf - exact) / std::abs(exact);
+          const double relg = (smp.gradient - g).norm() / g.norm();
+          worst = std::max({worst, rel, relg});
+          ASSERT_LE(rel, 1e-4) << "cdf " << smp.cdf << " exact " << exact << " L " << L << " s* "
+                               << s_foot << " h " << h;
+          ASSERT_LE(relg, 1e-4) << "L " << L << " s* " << s_foot << " h " << h;
+          ++cases;
+        }
+      }
+    }
+  }
+  std::printf("adaptive panels: %d cases, worst relative error %.3g\n", cases, worst);
+}
+
+TEST(DangerField, FixedNodeTiersAcrossTheirBoundaries) {
+  // GIVEN obstacles just inside and outside the tier limits (1 and 3 link lengths)
+  const Vec3 a(0, 0, 0), b(0.2, 0, 0);
+  const Vec3 vs(0.3, 0.5, -0.1), ve(-0.2, -0.4, 0.3);  // speed minimum inside the link
+  double worst = 0.0;
+  for (const double f : {0.999, 1.001, 2.999, 3.001, 10.0}) {
+    for (const double t : {-0.5, 0.0, 0.4, 1.0}) {
+      const Vec3 foot = a + std::clamp(t, 0.0, 1.0) * (b - a);
+      const Vec3 n = t < 0.0 ? Vec3(-1, 0, 0) : Vec3(0, 0.6, 0.8);
+      const Vec3 ro = foot + f * 0.2 * n;
+      // WHEN CDF_i is computed in the tier chosen by the distance
+      const CdfSample smp = link_cdf(a, vs, b, ve, ro, 0.3);
+      const Reference ref{a, b - a, vs, ve - vs, ro, 0.3};
+      const double exact = static_cast<double>(reference_integral(ref, 0, 1e-10));
+      Vec3 g;
+      for (int c = 0; c < 3; ++c)
+        g[c] = static_cast<double>(reference_integral(ref, c + 1, 1e-10));
+      // THEN value and gradient match the exact integrals to 1e-4
+      const double rel = std::abs(smp.cdf - exact) / std::abs(exact);
+      const double relg = (smp.gradient - g).norm() / g.norm();
+      worst = std::max({worst, rel, relg});
+      ASSERT_LE(rel, 1e-4) << "factor " << f << " t " << t;
+      ASSERT_LE(relg, 1e-4) << "factor " << f << " t " << t;
+    }
+  }
+  std::printf("tier boundaries: worst relative error %.3g\n", worst);
 }
 
 TEST(DangerField, SeededGradientMatchesFiniteDifferences) {
