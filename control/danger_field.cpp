@@ -20,7 +20,15 @@ constexpr std::array<double, 6> kW6{0.17132449237916975, 0.36076157304813894, 0.
                                     0.46791393457269137, 0.36076157304813894, 0.17132449237916975};
 // Tiers by the distance of the obstacle from the segment relative to the link length L.
 constexpr double kNearFactor = 1.0;  // dist < L: sinh-mapped panels, 6/8/12 nodes each
-constexpr double kMidFactor = 3.0;   // L <= dist < 3 L: 6 nodes per panel, else 4
+// Fixed-node tiers (nodes per panel; two panels split at the speed minimum when it lies inside):
+// L <= dist < 1.5 L: 6; < 3 L: 4; < 8 L: 3; beyond: 2 (error bounds in docs/control-core.md).
+constexpr double kTier6 = 2.0;
+constexpr double kTier4 = 12.0;
+constexpr double kTier3 = 1e9;
+constexpr std::array<double, 3> kX3{-0.77459666924148338, 0.0, 0.77459666924148338};
+constexpr std::array<double, 3> kW3{0.55555555555555556, 0.88888888888888889, 0.55555555555555556};
+constexpr std::array<double, 2> kX2{-0.57735026918962576, 0.57735026918962576};
+constexpr std::array<double, 2> kW2{1.0, 1.0};
 // Largest half-length in u of a sinh-mapped panel integrated with 6 and with 8 nodes (12 beyond):
 // ρ^{-2n} <= 1e-9 there (see panel_u_adaptive).
 constexpr double kHalf6 = 0.6;
@@ -200,11 +208,27 @@ struct LinkPre {
   bool kink = false;
   // Fixed-node rules of the far (4 or 4 + 4 nodes) and middle (6 or 6 + 6) tiers, split at the
   // speed minimum s0 when it lies inside the link.
-  FixedNodes<4> far1;
-  FixedNodes<8> far2;
-  FixedNodes<6> mid1;
-  FixedNodes<12> mid2;
+  FixedNodes<6> r6;
+  FixedNodes<12> r6k;
+  FixedNodes<4> r4;
+  FixedNodes<8> r4k;
+  FixedNodes<3> r3;
+  FixedNodes<6> r3k;
+  FixedNodes<2> r2;
+  FixedNodes<4> r2k;
 };
+
+/// One fixed rule on [0, 1], or on [0, s0] and [s0, 1] if the speed minimum is inside the link.
+template <std::size_t M, int N1, int N2>
+void fill_rule(const LinkPre& l, FixedNodes<N1>& one, FixedNodes<N2>& two,
+               const std::array<double, M>& X, const std::array<double, M>& Wt) noexcept {
+  if (l.kink) {
+    fill_panel(two, 0, 0.0, l.s0, X, Wt, l.a, l.b, l.vs, l.w, l.s_c);
+    fill_panel(two, static_cast<int>(M), l.s0, 1.0, X, Wt, l.a, l.b, l.vs, l.w, l.s_c);
+  } else {
+    fill_panel(one, 0, 0.0, 1.0, X, Wt, l.a, l.b, l.vs, l.w, l.s_c);
+  }
+}
 
 LinkPre precompute(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, const Vec3& v_end,
                    double k1) noexcept {
@@ -233,15 +257,10 @@ LinkPre precompute(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, 
   const double Gx = gs > 0.0 ? (x1 * x1 - x0 * x0) * (g1 * g1 + g1 * g0 + g0 * g0) / (3.0 * gs)
                              : 0.0;  // ∫ |v| (s - s0) ds
   l.G1 = Gx + (l.s0 - l.s_c) * l.G0;
-  if (l.kink) {
-    fill_panel(l.far2, 0, 0.0, l.s0, kX4, kW4, l.a, l.b, l.vs, l.w, l.s_c);
-    fill_panel(l.far2, 4, l.s0, 1.0, kX4, kW4, l.a, l.b, l.vs, l.w, l.s_c);
-    fill_panel(l.mid2, 0, 0.0, l.s0, kX6, kW6, l.a, l.b, l.vs, l.w, l.s_c);
-    fill_panel(l.mid2, 6, l.s0, 1.0, kX6, kW6, l.a, l.b, l.vs, l.w, l.s_c);
-  } else {
-    fill_panel(l.far1, 0, 0.0, 1.0, kX4, kW4, l.a, l.b, l.vs, l.w, l.s_c);
-    fill_panel(l.mid1, 0, 0.0, 1.0, kX6, kW6, l.a, l.b, l.vs, l.w, l.s_c);
-  }
+  fill_rule(l, l.r6, l.r6k, kX6, kW6);
+  fill_rule(l, l.r4, l.r4k, kX4, kW4);
+  fill_rule(l, l.r3, l.r3k, kX3, kW3);
+  fill_rule(l, l.r2, l.r2k, kX2, kW2);
   return l;
 }
 
@@ -306,15 +325,16 @@ CdfSample cdf_at(const LinkPre& l, const Vec3& r_o) noexcept {
         panel_u_adaptive(p, s_star, h, edges[k], edges[k + 1], cdf, grad);
     }
   } else {
-    const bool mid = alpha > 0.0 && dist < kMidFactor * L;
-    if (mid && l.kink) {
-      panel_fixed(p, l.mid2, cdf, grad);
-    } else if (mid) {
-      panel_fixed(p, l.mid1, cdf, grad);
-    } else if (l.kink) {
-      panel_fixed(p, l.far2, cdf, grad);
+    // eq. (3.4) on fixed nodes; the order falls with the distance in link lengths.
+    const double rel = alpha > 0.0 ? dist / L : std::numeric_limits<double>::infinity();
+    if (rel < kTier6) {
+      l.kink ? panel_fixed(p, l.r6k, cdf, grad) : panel_fixed(p, l.r6, cdf, grad);
+    } else if (rel < kTier4) {
+      l.kink ? panel_fixed(p, l.r4k, cdf, grad) : panel_fixed(p, l.r4, cdf, grad);
+    } else if (rel < kTier3) {
+      l.kink ? panel_fixed(p, l.r3k, cdf, grad) : panel_fixed(p, l.r3, cdf, grad);
     } else {
-      panel_fixed(p, l.far1, cdf, grad);
+      l.kink ? panel_fixed(p, l.r2k, cdf, grad) : panel_fixed(p, l.r2, cdf, grad);
     }
   }
   out.cdf = cdf;

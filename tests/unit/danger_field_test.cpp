@@ -248,11 +248,11 @@ TEST(DangerField, AdaptivePanelOrderAtItsWorstGeometry) {
 }
 
 TEST(DangerField, FixedNodeTiersAcrossTheirBoundaries) {
-  // GIVEN obstacles just inside and outside the tier limits (1 and 3 link lengths)
+  // GIVEN obstacles just inside and outside the tier limits (1, 2, 12 and 40 link lengths)
   const Vec3 a(0, 0, 0), b(0.2, 0, 0);
   const Vec3 vs(0.3, 0.5, -0.1), ve(-0.2, -0.4, 0.3);  // speed minimum inside the link
   double worst = 0.0;
-  for (const double f : {0.999, 1.001, 2.999, 3.001, 10.0}) {
+  for (const double f : {0.999, 1.001, 1.999, 2.001, 11.99, 12.01, 39.9, 40.1, 150.0}) {
     for (const double t : {-0.5, 0.0, 0.4, 1.0}) {
       const Vec3 foot = a + std::clamp(t, 0.0, 1.0) * (b - a);
       const Vec3 n = t < 0.0 ? Vec3(-1, 0, 0) : Vec3(0, 0.6, 0.8);
