@@ -21,16 +21,16 @@ constexpr std::array<double, 6> kW6{0.17132449237916975, 0.36076157304813894, 0.
 // Tiers by the distance of the obstacle from the segment relative to the link length L.
 constexpr double kNearFactor = 1.0;  // dist < L: sinh-mapped panels, 6/8/12 nodes each
 // Fixed-node tiers (nodes per panel; two panels split at the speed minimum when it lies inside):
-// L <= dist < 1.5 L: 6; < 3 L: 4; < 8 L: 3; beyond: 2 (error bounds in docs/control-core.md).
+// L <= dist < 2 L: 6; < 12 L: 4; < 40 L: 3; beyond: 2 (error bounds in docs/control-core.md).
 constexpr double kTier6 = 2.0;
 constexpr double kTier4 = 12.0;
-constexpr double kTier3 = 1e9;
+constexpr double kTier3 = 40.0;
 constexpr std::array<double, 3> kX3{-0.77459666924148338, 0.0, 0.77459666924148338};
 constexpr std::array<double, 3> kW3{0.55555555555555556, 0.88888888888888889, 0.55555555555555556};
 constexpr std::array<double, 2> kX2{-0.57735026918962576, 0.57735026918962576};
 constexpr std::array<double, 2> kW2{1.0, 1.0};
 // Largest half-length in u of a sinh-mapped panel integrated with 6 and with 8 nodes (12 beyond):
-// ρ^{-2n} <= 1e-9 there (see panel_u_adaptive).
+// ρ^{-2n} <= 1e-8 there (see panel_u_adaptive).
 constexpr double kHalf6 = 0.6;
 constexpr double kHalf8 = 1.1;
 
@@ -169,7 +169,7 @@ inline void panel_u(const Pair& p, double s_star, double h, double lo, double hi
 
 /// Adaptive order of a sinh-mapped panel from its half-length in u (docs/control-core.md): the
 /// mapped integrand's nearest singularities sit at Im u = ±π/2, so the Gauss-Legendre error
-/// decays like ρ^{-2n} with ρ = π/(4 half) + sqrt(1 + (π/(4 half))^2) per unit panel.
+/// decays like ρ^{-2n} with ρ = y + sqrt(1 + y^2), y = π/(2 half) (Bernstein ellipse through them).
 inline void panel_u_adaptive(const Pair& p, double s_star, double h, double lo, double hi,
                              double& cdf, Vec3& grad) noexcept {
   const double half = 0.5 * (hi - lo);

@@ -2,13 +2,14 @@
 // cumulative danger CDF_i of eq. (3.4) integrated along link i, its gradient with respect to the
 // obstacle position, and the repulsive vectors of eqs. (3.5)-(3.7). Pure math, allocation-free.
 //
-// Integration (docs/control-core.md, "Danger field"): CDF_i and its gradient are integrated by a
-// fixed composite Gauss-Legendre rule with at most 36 integrand evaluations per obstacle. Near
-// the link the integration variable is u with s = s* + h sinh(u) (s* the foot of the obstacle on
-// the link line, h its distance from the line in link-length units), which removes the 1/|d|^k
-// peak; the kink of |v(s)| where the interpolated velocity passes near zero is removed by
-// subtracting its first-order product with the distance factor, integrated in closed form.
-// Relative error <= 1e-4 (tested: well below 1e-6 typical) wherever the obstacle is at least
+// Integration (docs/control-core.md, "Danger field"): CDF_i and its gradient are integrated by
+// composite Gauss-Legendre rules whose order is chosen from the geometry (at most 36, typically
+// 4-12 integrand evaluations per obstacle; fewer the farther the obstacle is in link lengths).
+// Near the link the integration variable is u with s = s* + h sinh(u) (s* the foot of the
+// obstacle on the link line, h its distance from the line in link-length units), which removes
+// the 1/|d|^k peak; the kink of |v(s)| where the interpolated velocity passes near zero is removed
+// by subtracting its first-order product with the distance factor, integrated in closed form.
+// Relative error <= 1e-4 (tested: worst 1.2e-5) wherever the obstacle is at least
 // kDangerMinDistance_m from the segment. Closer obstacles are evaluated on the surface of that
 // tube (see link_cdf): finite, continuous, never NaN or Inf.
 #pragma once
