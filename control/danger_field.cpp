@@ -198,7 +198,8 @@ namespace {
 struct LinkPre {
   Vec3 a, b, vs, w;
   double k1 = 0.5;
-  double alpha = 0.0;  // |b|^2
+  double alpha = 0.0;      // |b|^2
+  double inv_alpha = 0.0;  // 1/|b|^2, 0 for a zero-length link
   double L = 0.0;
   double W2 = 0.0;  // |w|^2
   double s0 = 0.0;  // speed minimum
@@ -240,6 +241,7 @@ LinkPre precompute(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, 
   l.k1 = k1;
   l.alpha = l.b.squaredNorm();
   l.L = std::sqrt(l.alpha);
+  l.inv_alpha = l.alpha > 0.0 ? 1.0 / l.alpha : 0.0;
   // Speed |v(s)| = sqrt(W^2 (s - s0)^2 + e^2): minimum e at s0.
   l.W2 = l.w.squaredNorm();
   const double W = std::sqrt(l.W2);
@@ -278,10 +280,11 @@ CdfSample cdf_at(const LinkPre& l, const Vec3& r_o) noexcept {
 
   // Closest point of the segment and the 1 cm tube.
   Vec3 c = r_o - p.a;
-  const double t = alpha > 0.0 ? std::clamp(c.dot(p.b) / alpha, 0.0, 1.0) : 0.0;
+  const double t = std::clamp(c.dot(p.b) * l.inv_alpha, 0.0, 1.0);
   Vec3 off = c - t * p.b;
-  double dist = off.norm();
-  if (!(dist >= kDangerMinDistance_m)) {
+  double dist2 = off.squaredNorm();  // squared distance from the segment
+  if (!(dist2 >= kDangerMinDistance_m * kDangerMinDistance_m)) {
+    const double dist = std::sqrt(dist2);
     Vec3 n;
     if (dist > 1e-12) {
       n = off / dist;
@@ -292,7 +295,7 @@ CdfSample cdf_at(const LinkPre& l, const Vec3& r_o) noexcept {
     }
     off = kDangerMinDistance_m * n;
     c = t * p.b + off;
-    dist = kDangerMinDistance_m;
+    dist2 = kDangerMinDistance_m * kDangerMinDistance_m;
     out.clamped = true;
   }
   p.ro = p.a + c;
@@ -308,10 +311,12 @@ CdfSample cdf_at(const LinkPre& l, const Vec3& r_o) noexcept {
   double cdf = (1.0 - l.k1) * (p.F0 * l.G0 + p.F1 * l.G1);
   Vec3 grad = (1.0 - l.k1) * (p.Fv0 * l.G0 + p.Fv1 * l.G1);
 
-  if (alpha > 0.0 && dist < kNearFactor * L) {
+  // Tier by (distance / L)^2, no square root needed.
+  const double rel2 = alpha > 0.0 ? dist2 * l.inv_alpha : std::numeric_limits<double>::infinity();
+  if (rel2 < kNearFactor * kNearFactor) {
     // Near: s = s* + h sinh(u); panels split at the foot s* and at the speed minimum s0.
-    const double s_star = c.dot(p.b) / alpha;
-    const double h = std::max(c.cross(p.b).norm() / alpha, 1e-9);
+    const double s_star = c.dot(p.b) * l.inv_alpha;
+    const double h = std::max(c.cross(p.b).norm() * l.inv_alpha, 1e-9);
     auto u_of = [&](double s) { return std::asinh((s - s_star) / h); };
     std::array<double, 4> edges{};
     int n = 0;
@@ -326,12 +331,11 @@ CdfSample cdf_at(const LinkPre& l, const Vec3& r_o) noexcept {
     }
   } else {
     // eq. (3.4) on fixed nodes; the order falls with the distance in link lengths.
-    const double rel = alpha > 0.0 ? dist / L : std::numeric_limits<double>::infinity();
-    if (rel < kTier6) {
+    if (rel2 < kTier6 * kTier6) {
       l.kink ? panel_fixed(p, l.r6k, cdf, grad) : panel_fixed(p, l.r6, cdf, grad);
-    } else if (rel < kTier4) {
+    } else if (rel2 < kTier4 * kTier4) {
       l.kink ? panel_fixed(p, l.r4k, cdf, grad) : panel_fixed(p, l.r4, cdf, grad);
-    } else if (rel < kTier3) {
+    } else if (rel2 < kTier3 * kTier3) {
       l.kink ? panel_fixed(p, l.r3k, cdf, grad) : panel_fixed(p, l.r3, cdf, grad);
     } else {
       l.kink ? panel_fixed(p, l.r2k, cdf, grad) : panel_fixed(p, l.r2, cdf, grad);
