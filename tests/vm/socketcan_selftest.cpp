@@ -525,6 +525,15 @@ void test_tx_queue_full(const char* if_c) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0)) {
+    std::printf(
+        "usage: socketcan_selftest [IF_A [IF_B [IF_C]]]\n\n"
+        "Checks SocketCanBus against a kernel CAN stack (the vcan VM runs it): IF_A and IF_B are\n"
+        "vcan interfaces (default vcan0, vcan1); IF_C, when given, must be throttled by a small\n"
+        "qdisc so sends meet ENOBUFS. Prints one TCSS-RESULT line per check; exit 1 on a "
+        "failure.\n");
+    return 0;
+  }
   const char* if_a = argc > 1 ? argv[1] : "vcan0";
   const char* if_b = argc > 2 ? argv[2] : "vcan1";
   const char* if_c = argc > 3 ? argv[3] : nullptr;
