@@ -1,6 +1,7 @@
 #include "sim/emulated_axes_computer.hpp"
 
 #include "drivers/axes/axes_link.hpp"
+#include "sim/joint_stream_tx.hpp"
 
 namespace tcss::sim {
 
@@ -50,17 +51,9 @@ int EmulatedAxesComputer::step(std::uint32_t seq, std::int64_t t_ns, hal::CanBus
     if (flags != 0) ++violations_;
     s.seq = seq;
     s.flags = flags;
-    s.counter = counter_[arm];
-    hal::CanFrame f;
-    if (drivers::encode_joint_frame(arm == 0 ? ax::kFeedbackLeftId : ax::kFeedbackRightId,
-                                    arm == 0 ? ax::kFeedbackLeftDataId : ax::kFeedbackRightDataId,
-                                    s, f) != drivers::CodecStatus::kOk) {
-      continue;
-    }
-    hal::IoResult r = bus.try_send(f);
-    if (r == hal::IoResult::kEmpty) r = bus.try_send(f);
-    if (r == hal::IoResult::kOk) {
-      ++counter_[arm];
+    if (send_joint_frame(bus, arm == 0 ? ax::kFeedbackLeftId : ax::kFeedbackRightId,
+                         arm == 0 ? ax::kFeedbackLeftDataId : ax::kFeedbackRightDataId, s,
+                         counter_[arm])) {
       ++sent_;
       ++sent;
     }

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "drivers/controller/controller_link.hpp"
+#include "sim/joint_stream_tx.hpp"
 
 namespace tcss::sim {
 
@@ -46,19 +47,9 @@ int EmulatedMainComputer::step(std::uint32_t seq, double t_s, hal::CanBus& bus) 
       ++failures_;
       continue;
     }
-    s.counter = counter_[arm];
-    hal::CanFrame f;
-    const auto st = drivers::encode_joint_frame(
-        arm == 0 ? ctl::kSetpointLeftId : ctl::kSetpointRightId,
-        arm == 0 ? ctl::kSetpointLeftDataId : ctl::kSetpointRightDataId, s, f);
-    if (st != drivers::CodecStatus::kOk) {
-      ++failures_;
-      continue;
-    }
-    hal::IoResult r = bus.try_send(f);
-    if (r == hal::IoResult::kEmpty) r = bus.try_send(f);
-    if (r == hal::IoResult::kOk) {
-      ++counter_[arm];
+    if (send_joint_frame(bus, arm == 0 ? ctl::kSetpointLeftId : ctl::kSetpointRightId,
+                         arm == 0 ? ctl::kSetpointLeftDataId : ctl::kSetpointRightDataId, s,
+                         counter_[arm])) {
       last_[arm] = s;
       ++sent_;
       ++sent;
