@@ -21,7 +21,7 @@
 namespace tcss::control {
 
 /// Limits of one joint. Require q_min < q_max, q̇_min ≤ 0 ≤ q̇_max, q̈_min < 0 < q̈_max.
-struct JointLimits {
+struct KinematicLimits {
   double q_min_rad = 0.0;
   double q_max_rad = 0.0;
   double qd_min_radps = 0.0;
@@ -51,7 +51,7 @@ enum class JointBoundStatus : std::uint8_t {
 
 /// Bounds on q̇_{k+1} for one joint at position q_k and velocity q̇_k (the last set point).
 /// @rt_safe
-[[nodiscard]] JointBoundStatus next_velocity_bounds(const JointLimits& limits, double q_rad,
+[[nodiscard]] JointBoundStatus next_velocity_bounds(const KinematicLimits& limits, double q_rad,
                                                     double qd_radps, double dt_s,
                                                     VelocityBounds& out) noexcept;
 
@@ -70,6 +70,43 @@ template <typename DerivedQ, typename DerivedQd, typename DerivedL, typename Der
     VelocityBounds b;
     const JointBoundStatus s =
         next_velocity_bounds(limits[static_cast<std::size_t>(j)], q_rad(j), qd_radps(j), dt_s, b);
+    if (static_cast<int>(s) > static_cast<int>(worst)) worst = s;
+    lb(j) = b.lo_radps;
+    ub(j) = b.hi_radps;
+  }
+  return worst;
+}
+
+/// Bounds on the next joint acceleration q̈_{k+1} for the second-order formulations of
+/// section 6.5 (eqs. (6.11)–(6.12)), where the set point of step k+1 integrates q̈ exactly:
+///
+///   q̇_{k+1} = q̇_k + q̈_{k+1}Δt,   q_{k+1} = q_k + q̇_kΔt + ½q̈_{k+1}Δt² = q_k + ½(q̇_k + q̇_{k+1})Δt
+///
+/// with the same four limits as next_velocity_bounds(): q̈ within [q̈_min, q̈_max], q̇_{k+1}
+/// within [q̇_min, q̇_max], q_{k+1} within [q_min, q_max], and the braking bound of Fig. 6.1
+/// q_{k+1} + q̇²_{k+1}/(2a) ≤ q_max (mirrored). Under this integration the braking bound is
+/// exactly invariant: braking with −a from (q, v) leaves q + v²/(2a) unchanged, so a state that
+/// met the bounds always has a non-empty interval next step. `out` holds q̈ bounds (rad/s²).
+/// Statuses as for next_velocity_bounds(); kBrakingOnly gives the acceleration that brings the
+/// velocity toward zero as fast as the limits allow.
+/// @rt_safe
+[[nodiscard]] JointBoundStatus next_acceleration_bounds(const KinematicLimits& limits, double q_rad,
+                                                        double qd_radps, double dt_s,
+                                                        VelocityBounds& out) noexcept;
+
+/// The same for every joint of a vector; lb/ub get q̈ bounds; returns the worst status.
+/// @rt_safe
+template <typename DerivedQ, typename DerivedQd, typename DerivedL, typename DerivedU,
+          typename Limits>
+[[nodiscard]] JointBoundStatus next_acceleration_bounds(
+    const Limits& limits, const Eigen::MatrixBase<DerivedQ>& q_rad,
+    const Eigen::MatrixBase<DerivedQd>& qd_radps, double dt_s, Eigen::MatrixBase<DerivedL>& lb,
+    Eigen::MatrixBase<DerivedU>& ub) noexcept {
+  JointBoundStatus worst = JointBoundStatus::kOk;
+  for (Eigen::Index j = 0; j < q_rad.size(); ++j) {
+    VelocityBounds b;
+    const JointBoundStatus s = next_acceleration_bounds(limits[static_cast<std::size_t>(j)],
+                                                        q_rad(j), qd_radps(j), dt_s, b);
     if (static_cast<int>(s) > static_cast<int>(worst)) worst = s;
     lb(j) = b.lo_radps;
     ub(j) = b.hi_radps;

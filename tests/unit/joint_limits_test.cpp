@@ -14,8 +14,8 @@ namespace {
 
 constexpr double kDt = 0.004;
 
-JointLimits limits() {
-  JointLimits l;
+KinematicLimits limits() {
+  KinematicLimits l;
   l.q_min_rad = -2.0;
   l.q_max_rad = 2.0;
   l.qd_min_radps = -1.5;
@@ -25,7 +25,7 @@ JointLimits limits() {
   return l;
 }
 
-TEST(JointLimits, FarFromLimitsTheVelocityAndAccelerationBandsApply) {
+TEST(KinematicLimits, FarFromLimitsTheVelocityAndAccelerationBandsApply) {
   // GIVEN a joint at rest in the middle of its range
   VelocityBounds b;
   // WHEN the bounds are computed THEN they are ±q̈_max·Δt around the current velocity
@@ -38,7 +38,7 @@ TEST(JointLimits, FarFromLimitsTheVelocityAndAccelerationBandsApply) {
   EXPECT_NEAR(b.hi_radps, 1.5, 1e-15);
 }
 
-TEST(JointLimits, BrakingBoundLeavesRoomToStop) {
+TEST(KinematicLimits, BrakingBoundLeavesRoomToStop) {
   // GIVEN distances s to the limit and a deceleration a
   const double a = 5.0;
   for (double s : {0.0, 1e-6, 0.01, 0.1, 0.5}) {
@@ -56,7 +56,7 @@ TEST(JointLimits, BrakingBoundLeavesRoomToStop) {
   EXPECT_LT(b.hi_radps, 0.7);
 }
 
-TEST(JointLimits, StateOutsideTheRegionBrakesAsHardAsAllowed) {
+TEST(KinematicLimits, StateOutsideTheRegionBrakesAsHardAsAllowed) {
   // GIVEN a joint too fast to stop before q_max
   VelocityBounds b;
   EXPECT_EQ(next_velocity_bounds(limits(), 1.99, 1.5, kDt, b), JointBoundStatus::kBrakingOnly);
@@ -65,9 +65,9 @@ TEST(JointLimits, StateOutsideTheRegionBrakesAsHardAsAllowed) {
   EXPECT_EQ(b.lo_radps, b.hi_radps);
 }
 
-TEST(JointLimits, MalformedLimitsAreRejected) {
+TEST(KinematicLimits, MalformedLimitsAreRejected) {
   VelocityBounds b;
-  JointLimits l = limits();
+  KinematicLimits l = limits();
   l.q_min_rad = 3.0;
   EXPECT_EQ(next_velocity_bounds(l, 0.0, 0.0, kDt, b), JointBoundStatus::kInvalidLimits);
   EXPECT_EQ(next_velocity_bounds(limits(), 0.0, 0.0, 0.0, b), JointBoundStatus::kInvalidLimits);
@@ -75,13 +75,13 @@ TEST(JointLimits, MalformedLimitsAreRejected) {
             JointBoundStatus::kInvalidLimits);
 }
 
-TEST(JointLimits, LongRandomRunsNeverLeaveTheLimits) {
+TEST(KinematicLimits, LongRandomRunsNeverLeaveTheLimits) {
   // GIVEN joints driven by random evasive velocities, often pushed hard toward a limit, and
   // asymmetric limits
   const std::uint64_t seed = 6021;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
-  std::array<JointLimits, 7> lim{};
+  std::array<KinematicLimits, 7> lim{};
   for (auto& l : lim) {
     l.q_min_rad = -1.0 - std::abs(uni(rng));
     l.q_max_rad = 1.0 + std::abs(uni(rng));
@@ -123,6 +123,65 @@ TEST(JointLimits, LongRandomRunsNeverLeaveTheLimits) {
     }
   }
   // AND the run really pressed the joints against their limits
+  EXPECT_LT(closest_rad, 1e-3) << "seed " << seed;
+}
+
+TEST(KinematicLimits, SecondOrderRandomRunsNeverLeaveTheLimits) {
+  // GIVEN the trapezoidal integration of the second-order laws (6.11)-(6.12) and joints pushed
+  // toward their limits by random accelerations
+  const std::uint64_t seed = 7177;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  std::array<KinematicLimits, 7> lim{};
+  for (auto& l : lim) {
+    l.q_min_rad = -1.0 - std::abs(uni(rng));
+    l.q_max_rad = 1.0 + std::abs(uni(rng));
+    l.qd_min_radps = -0.5 - std::abs(uni(rng));
+    l.qd_max_radps = 0.5 + std::abs(uni(rng));
+    l.qdd_min_radps2 = -2.0 - 3.0 * std::abs(uni(rng));
+    l.qdd_max_radps2 = 2.0 + 3.0 * std::abs(uni(rng));
+  }
+  Eigen::Matrix<double, 7, 1> q = Eigen::Matrix<double, 7, 1>::Zero();
+  Eigen::Matrix<double, 7, 1> qd = Eigen::Matrix<double, 7, 1>::Zero();
+  Eigen::Matrix<double, 7, 1> lb;
+  Eigen::Matrix<double, 7, 1> ub;
+  Eigen::Matrix<double, 7, 1> target = Eigen::Matrix<double, 7, 1>::Zero();
+  double closest_rad = 1e9;
+  for (int k = 0; k < 200000; ++k) {
+    if (k % 500 == 0) {
+      for (int j = 0; j < 7; ++j)
+        target(j) = 20.0 * uni(rng);  // beyond the acceleration limits
+    }
+    // WHEN the commanded acceleration is the target clamped to the bounds
+    const JointBoundStatus st = next_acceleration_bounds(lim, q, qd, kDt, lb, ub);
+    if (st != JointBoundStatus::kOk) {
+      for (int j = 0; j < 7; ++j) {
+        VelocityBounds b;
+        if (next_acceleration_bounds(lim[j], q(j), qd(j), kDt, b) != JointBoundStatus::kOk)
+          ADD_FAILURE() << "joint " << j << " q " << q(j) << " qd " << qd(j) << " lim "
+                        << lim[j].q_min_rad << " " << lim[j].q_max_rad << " " << lim[j].qd_min_radps
+                        << " " << lim[j].qd_max_radps << " " << lim[j].qdd_min_radps2 << " "
+                        << lim[j].qdd_max_radps2;
+      }
+    }
+    ASSERT_EQ(st, JointBoundStatus::kOk) << "seed " << seed << " step " << k;
+    const Eigen::Matrix<double, 7, 1> qdd = target.cwiseMax(lb).cwiseMin(ub);
+    const Eigen::Matrix<double, 7, 1> qd_next = qd + qdd * kDt;
+    // THEN acceleration, velocity and position limits hold
+    for (int j = 0; j < 7; ++j) {
+      ASSERT_GE(qdd(j), lim[j].qdd_min_radps2) << "seed " << seed << " step " << k;
+      ASSERT_LE(qdd(j), lim[j].qdd_max_radps2) << "seed " << seed << " step " << k;
+      ASSERT_GE(qd_next(j), lim[j].qd_min_radps - 1e-12) << "seed " << seed << " step " << k;
+      ASSERT_LE(qd_next(j), lim[j].qd_max_radps + 1e-12) << "seed " << seed << " step " << k;
+    }
+    q += 0.5 * kDt * (qd + qd_next);
+    qd = qd_next;
+    for (int j = 0; j < 7; ++j) {
+      ASSERT_GE(q(j), lim[j].q_min_rad - 1e-12) << "seed " << seed << " step " << k;
+      ASSERT_LE(q(j), lim[j].q_max_rad + 1e-12) << "seed " << seed << " step " << k;
+      closest_rad = std::min({closest_rad, q(j) - lim[j].q_min_rad, lim[j].q_max_rad - q(j)});
+    }
+  }
   EXPECT_LT(closest_rad, 1e-3) << "seed " << seed;
 }
 

@@ -1,0 +1,437 @@
+#include "control/qp_law.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "control/nullspace_law.hpp"
+
+namespace tcss::control {
+
+namespace {
+
+bool limits_ok(const KinematicLimits& l) noexcept {
+  return std::isfinite(l.q_min_rad) && std::isfinite(l.q_max_rad) && l.q_min_rad < l.q_max_rad &&
+         std::isfinite(l.qd_min_radps) && std::isfinite(l.qd_max_radps) && l.qd_min_radps <= 0.0 &&
+         l.qd_max_radps >= 0.0 && std::isfinite(l.qdd_min_radps2) &&
+         std::isfinite(l.qdd_max_radps2) && l.qdd_min_radps2 < 0.0 && l.qdd_max_radps2 > 0.0;
+}
+
+template <typename V>
+bool nonneg_finite(const V& v) noexcept {
+  return v.allFinite() && (v.array() >= 0.0).all();
+}
+
+bool arm_input_finite(const QpArmInput& a) noexcept {
+  return a.q_k.allFinite() && a.qd_k.allFinite() && a.x_k.allFinite() && a.J.allFinite() &&
+         a.R_k.allFinite() && a.R_ref.allFinite() && a.Jdot_qd.allFinite() && a.x_ref.allFinite() &&
+         a.xd_ref.allFinite() && a.xdd_ref.allFinite() && a.x_ret.allFinite() &&
+         a.xd_ret.allFinite() && a.xdd_ret.allFinite() && a.qd_ev.allFinite() &&
+         a.qd_ic.allFinite();
+}
+
+}  // namespace
+
+ArmJointLimits kinematic_limits(const ArmModel& arm) noexcept {
+  ArmJointLimits out{};
+  for (int j = 0; j < kJoints; ++j) {
+    const auto& m = arm.joints[static_cast<std::size_t>(j)].limits;
+    auto& l = out[static_cast<std::size_t>(j)];
+    l.q_min_rad = m.q_min_rad;
+    l.q_max_rad = m.q_max_rad;
+    l.qd_min_radps = -m.qdot_max_radps;
+    l.qd_max_radps = m.qdot_max_radps;
+    l.qdd_min_radps2 = -m.qddot_max_radps2;
+    l.qdd_max_radps2 = m.qddot_max_radps2;
+  }
+  return out;
+}
+
+bool QpInputBuilder::build(const RobotModel& model, const std::array<JointVec, kArms>& q_k,
+                           const std::array<JointVec, kArms>& qd_k,
+                           const std::array<ArmReference, kArms>& ref, bool dual,
+                           QpLawInput& in) noexcept {
+  const double h = kDifferenceStep_s;
+  const JointVec zero = JointVec::Zero();
+  for (int a = 0; a < kArms; ++a) {
+    const auto ai = static_cast<std::size_t>(a);
+    const ArmModel& arm = model.arms[ai];
+    status_[ai] = compute_arm_kinematics(arm, q_k[ai], qd_k[ai], now_[ai]);
+    if (status_[ai] == KinematicsStatus::kNonFiniteInput) return false;
+    const JointVec q_ahead = q_k[ai] + h * qd_k[ai];
+    if (compute_arm_kinematics(arm, q_ahead, zero, ahead_[ai]) ==
+            KinematicsStatus::kNonFiniteInput ||
+        compute_arm_kinematics(arm, ref[ai].q_ic, ref[ai].qd_ic, ref_[ai]) ==
+            KinematicsStatus::kNonFiniteInput ||
+        !ref[ai].qdd_ic.allFinite()) {
+      return false;
+    }
+    QpArmInput& x = in.arm[ai];
+    x.q_k = q_k[ai];
+    x.qd_k = qd_k[ai];
+    x.qd_ic = ref[ai].qd_ic;
+    x.x_k = now_[ai].x_task;
+    x.R_k = now_[ai].T_world_tcp.linear();
+    x.R_ref = ref_[ai].T_world_tcp.linear();
+    x.J = now_[ai].J_task;
+    const TaskJacobian Jdot = (ahead_[ai].J_task - now_[ai].J_task) / h;
+    x.Jdot_qd = Jdot * qd_k[ai];
+    x.x_ref = ref_[ai].x_task;
+    x.xd_ref = ref_[ai].J_task * ref[ai].qd_ic;
+    x.xdd_ref = ref_[ai].J_task * ref[ai].qdd_ic + Jdot * ref[ai].qd_ic;
+  }
+  in.rel.active = dual;
+  if (dual) {
+    in.rel.T_rel = relative_pose(now_[0], now_[1]);
+    relative_jacobian(now_[0], now_[1], in.rel.J_rel);
+    RelativeJacobian J_ahead;
+    relative_jacobian(ahead_[0], ahead_[1], J_ahead);
+    Eigen::Matrix<double, kQpVars, 1> qd;
+    qd << qd_k[0], qd_k[1];
+    in.rel.Jdot_qd = (J_ahead - in.rel.J_rel) * qd / h;
+  }
+  return true;
+}
+
+const char* to_string(QpOrder o) noexcept {
+  switch (o) {
+    case QpOrder::kFirstOrder:
+      return "first";
+    case QpOrder::kSecondOrder:
+      return "second";
+  }
+  return "?";
+}
+
+const char* QpLawConfig::validate() const noexcept {
+  if (order != QpOrder::kFirstOrder && order != QpOrder::kSecondOrder)
+    return "order must be first or second";
+  for (const auto& arm : joint_limits) {
+    for (const auto& l : arm) {
+      if (!limits_ok(l))
+        return "joint limits need q_min < q_max, qd_min <= 0 <= qd_max, qdd_min < 0 < qdd_max";
+    }
+  }
+  if (!nonneg_finite(K) || !nonneg_finite(K_D) || !nonneg_finite(K_P) || !nonneg_finite(K_rel) ||
+      !nonneg_finite(K_D_rel) || !nonneg_finite(K_P_rel))
+    return "gains must be finite and non-negative";
+  if (!std::isfinite(follower_weight) || !(follower_weight > 0.0))
+    return "follower_weight must be positive";
+  if (!std::isfinite(soft_row_weight) || !(soft_row_weight > 0.0) ||
+      !std::isfinite(hard_row_weight) || !(hard_row_weight > 0.0))
+    return "soft_row_weight and hard_row_weight must be positive";
+  if (n_unilateral < 0 || n_unilateral > kMaxUnilateralLimits) return "at most 4 unilateral limits";
+  for (int u = 0; u < n_unilateral; ++u) {
+    if (!unilateral[static_cast<std::size_t>(u)].valid())
+      return "a unilateral limit needs arm 0/1, coordinate 0..6, threshold, a_max, v_max > 0";
+    for (int v = 0; v < u; ++v) {
+      const auto& a = unilateral[static_cast<std::size_t>(u)];
+      const auto& b = unilateral[static_cast<std::size_t>(v)];
+      if (a.arm == b.arm && a.coordinate == b.coordinate)
+        return "two unilateral limits on the same coordinate";
+    }
+  }
+  return "";
+}
+
+bool QpLaw::configure(const QpLawConfig& cfg) noexcept {
+  if (cfg.validate()[0] != '\0') return false;
+  cfg_ = cfg;
+  for (int u = 0; u < kMaxUnilateralLimits; ++u) {
+    if (u < cfg_.n_unilateral)
+      (void)unilateral_[static_cast<std::size_t>(u)].configure(
+          cfg_.unilateral[static_cast<std::size_t>(u)]);
+  }
+  solver_.set_settings(cfg_.solver);
+  reset();
+  return true;
+}
+
+void QpLaw::reset() noexcept {
+  solver_.reset_warm_start();
+  for (auto& u : unilateral_)
+    u.reset();
+}
+
+void QpLaw::add_eq_row(const Eigen::Ref<const JointRow>& row, int arm, double rhs) noexcept {
+  if (n_eq_ >= kQpMaxEq) return;  // cannot happen: at most 7 + 6 rows (see step)
+  problem_.A.row(n_eq_).setZero();
+  problem_.A.block<1, kJoints>(n_eq_, arm * kJoints) = row;
+  problem_.b(n_eq_) = rhs;
+  ++n_eq_;
+}
+
+void QpLaw::add_eq_row14(const Eigen::Matrix<double, 1, kQpVars>& row, double rhs) noexcept {
+  if (n_eq_ >= kQpMaxEq) return;
+  problem_.A.row(n_eq_) = row;
+  problem_.b(n_eq_) = rhs;
+  ++n_eq_;
+}
+
+void QpLaw::add_cost_row(const Eigen::Ref<const JointRow>& row, int arm, double rhs,
+                         double w) noexcept {
+  // W ‖row·x − rhs‖² adds W rowᵀrow to Q and −W rhs rowᵀ to f (½xᵀQx + fᵀx form).
+  const int o = arm * kJoints;
+  problem_.Q.block<kJoints, kJoints>(o, o).noalias() += w * row.transpose() * row;
+  problem_.f.segment<kJoints>(o).noalias() -= (w * rhs) * row.transpose();
+}
+
+void QpLaw::add_ineq_row(const Eigen::Ref<const JointRow>& row, int arm, double rhs) noexcept {
+  if (n_ineq_ >= kQpMaxIneq) return;
+  problem_.C.row(n_ineq_).setZero();
+  problem_.C.block<1, kJoints>(n_ineq_, arm * kJoints) = row;
+  problem_.d(n_ineq_) = rhs;
+  ++n_ineq_;
+}
+
+void QpLaw::brake(const QpLawInput& in, double dt_s, QpLawOutput& out) const noexcept {
+  // Path-consistent braking: one α for all joints of both arms (see the header).
+  double alpha = 0.0;
+  for (int a = 0; a < kArms; ++a) {
+    const auto& limits = cfg_.joint_limits[static_cast<std::size_t>(a)];
+    const JointVec& qd = in.arm[static_cast<std::size_t>(a)].qd_k;
+    for (int j = 0; j < kJoints; ++j) {
+      const auto& l = limits[static_cast<std::size_t>(j)];
+      const double v = qd(j);
+      if (!std::isfinite(v) || v == 0.0) continue;
+      const double decel = v > 0.0 ? -l.qdd_min_radps2 : l.qdd_max_radps2;
+      alpha = std::max(alpha, 1.0 - decel * dt_s / std::abs(v));
+    }
+  }
+  alpha = std::clamp(alpha, 0.0, 1.0);
+  out.brake_alpha = alpha;
+  const bool second = cfg_.order == QpOrder::kSecondOrder;
+  for (int a = 0; a < kArms; ++a) {
+    const auto ai = static_cast<std::size_t>(a);
+    const QpArmInput& arm = in.arm[ai];
+    const JointVec q = arm.q_k.allFinite() ? arm.q_k : JointVec::Zero();
+    JointVec qd = arm.qd_k.allFinite() ? arm.qd_k : JointVec::Zero();
+    JointVec v = alpha * qd;
+    // Each joint still respects its own position-safe interval where one exists.
+    for (int j = 0; j < kJoints; ++j) {
+      VelocityBounds b;
+      const auto& l = cfg_.joint_limits[ai][static_cast<std::size_t>(j)];
+      if (second) {
+        if (next_acceleration_bounds(l, q(j), qd(j), dt_s, b) == JointBoundStatus::kOk)
+          v(j) = qd(j) + std::clamp((v(j) - qd(j)) / dt_s, b.lo_radps, b.hi_radps) * dt_s;
+      } else if (next_velocity_bounds(l, q(j), qd(j), dt_s, b) == JointBoundStatus::kOk) {
+        v(j) = std::clamp(v(j), b.lo_radps, b.hi_radps);
+      }
+    }
+    out.qd_ref[ai] = v;
+    out.qdd_ref[ai] = (v - qd) / dt_s;
+    out.q_ref[ai] = second ? JointVec(q + 0.5 * dt_s * (qd + v)) : JointVec(q + dt_s * v);
+  }
+  out.fallback = true;
+}
+
+JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
+                              QpLawOutput& out) noexcept {
+  const bool second = cfg_.order == QpOrder::kSecondOrder;
+  const bool dual = in.rel.active;
+  // Sizes at their maxima; trimmed below once the rows are counted.
+  problem_.Q.setZero(kQpVars, kQpVars);
+  problem_.f.setZero(kQpVars);
+  problem_.A.setZero(kQpMaxEq, kQpVars);
+  problem_.b.setZero(kQpMaxEq);
+  problem_.C.setZero(kQpMaxIneq, kQpVars);
+  problem_.d.setZero(kQpMaxIneq);
+  problem_.lb.setZero(kQpVars);
+  problem_.ub.setZero(kQpVars);
+  n_eq_ = 0;
+  n_ineq_ = 0;
+
+  // Cost (6.1) / section 6.5.
+  for (int a = 0; a < kArms; ++a) {
+    const QpArmInput& arm = in.arm[static_cast<std::size_t>(a)];
+    const bool follower = dual && !second && a == static_cast<int>(Arm::kRight);
+    const double w = follower ? cfg_.follower_weight : 1.0;
+    const JointVec& target = follower ? arm.qd_ic : arm.qd_ev;
+    for (int j = 0; j < kJoints; ++j) {
+      const int v = a * kJoints + j;
+      problem_.Q(v, v) = w;
+      problem_.f(v) = second ? w * (arm.qd_k(j) - target(j)) / dt_s : -w * target(j);
+    }
+  }
+
+  // Task rows of each constrained arm: (6.4)/(6.6) first order, (6.11) second order. In the
+  // dual-arm skill only the leader (left) arm carries them, (6.10)/(6.12).
+  for (int a = 0; a < kArms; ++a) {
+    if (dual && a == static_cast<int>(Arm::kRight)) continue;
+    const QpArmInput& arm = in.arm[static_cast<std::size_t>(a)];
+    const TaskVec xd_k = arm.J * arm.qd_k;
+    const Vec3 e_rot = orientation_error(arm.R_ref, arm.R_k);
+    for (int i = 0; i < kTaskDim; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      if (arm.cs[k] == 0) continue;
+      const bool ret = arm.rs[k];
+      double e = (ret ? arm.x_ret[i] : arm.x_ref[i]) - arm.x_k[i];
+      if (i >= 3) e = wrap_angle(e);
+      if (i >= 3 && i < 6 && !ret) e = e_rot[i - 3];
+      const double xd = ret ? arm.xd_ret[i] : arm.xd_ref[i];
+      double rhs = 0.0;
+      if (second) {
+        const double xdd = ret ? arm.xdd_ret[i] : arm.xdd_ref[i];
+        rhs = xdd + cfg_.K_D[i] * (xd - xd_k[i]) + cfg_.K_P[i] * e - arm.Jdot_qd[i];
+      } else {
+        rhs = xd + cfg_.K[i] * e;
+      }
+      if (relax >= 2 || (relax == 1 && arm.hard[k] == 0)) {
+        // Retry after infeasibility: the row becomes a heavily weighted cost term.
+        add_cost_row(arm.J.row(i), a, rhs,
+                     arm.hard[k] != 0 ? cfg_.hard_row_weight : cfg_.soft_row_weight);
+      } else {
+        add_eq_row(arm.J.row(i), a, rhs);
+      }
+    }
+  }
+
+  // Unilateral limits, eqs. (6.3) and (6.9), with the braking envelope.
+  for (int u = 0; u < cfg_.n_unilateral; ++u) {
+    UnilateralLimit& lim = unilateral_[static_cast<std::size_t>(u)];
+    const auto& c = lim.config();
+    const QpArmInput& arm = in.arm[static_cast<std::size_t>(c.arm)];
+    if (dual && c.arm == static_cast<int>(Arm::kRight)) {
+      lim.reset();  // the follower's coordinates are set by the relative pose
+      continue;
+    }
+    const int i = c.coordinate;
+    const double x = arm.x_k[i];
+    const double xd = arm.J.row(i).dot(arm.qd_k);
+    const UnilateralRow row = lim.step(arm.cs[static_cast<std::size_t>(i)] != 0, x, xd, dt_s);
+    out.unilateral[static_cast<std::size_t>(u)] = row;
+    if (row.equality) {
+      const double e = row.x_lim - x;
+      const double rhs =
+          second ? row.xdd_lim + c.gain_d * (row.xd_lim - xd) + c.gain_p * e - arm.Jdot_qd[i]
+                 : row.xd_lim + c.gain * e;
+      if (relax >= 2) {
+        add_cost_row(arm.J.row(i), c.arm, rhs, cfg_.hard_row_weight);
+      } else {
+        add_eq_row(arm.J.row(i), c.arm, rhs);
+      }
+    } else if (row.envelope) {
+      const double s = c.upper ? 1.0 : -1.0;
+      const JointRow r = s * arm.J.row(i);
+      add_ineq_row(r, c.arm, second ? (row.envelope_speed - s * xd) / dt_s : row.envelope_speed);
+    }
+  }
+
+  // Relative pose of the dual-arm skill, (6.7)–(6.8) and (6.12).
+  if (dual) {
+    const Eigen::Isometry3d& T = in.rel.T_rel;
+    const Eigen::Isometry3d& R = in.rel.T_rel_ref;
+    Vec6 e;
+    e.head<3>() = R.translation() - T.translation();
+    e.tail<3>() = orientation_error(R.linear(), T.linear());
+    Eigen::Matrix<double, 14, 1> qd_k;
+    qd_k << in.arm[0].qd_k, in.arm[1].qd_k;
+    const Vec6 ed = -(in.rel.J_rel * qd_k);
+    for (int r = 0; r < 6; ++r) {
+      const double rhs = second
+                             ? cfg_.K_D_rel[r] * ed[r] + cfg_.K_P_rel[r] * e[r] - in.rel.Jdot_qd[r]
+                             : cfg_.K_rel[r] * e[r];
+      if (relax >= 2) {
+        const Eigen::Matrix<double, 1, kQpVars> row = in.rel.J_rel.row(r);
+        problem_.Q.noalias() += cfg_.hard_row_weight * row.transpose() * row;
+        problem_.f.noalias() -= (cfg_.hard_row_weight * rhs) * row.transpose();
+      } else {
+        add_eq_row14(in.rel.J_rel.row(r), rhs);
+      }
+    }
+  }
+
+  // Joint limits, section 6.2.1.
+  JointBoundStatus worst = JointBoundStatus::kOk;
+  for (int a = 0; a < kArms; ++a) {
+    const auto ai = static_cast<std::size_t>(a);
+    auto lb = problem_.lb.segment<kJoints>(a * kJoints);
+    auto ub = problem_.ub.segment<kJoints>(a * kJoints);
+    const JointBoundStatus s = second
+                                   ? next_acceleration_bounds(cfg_.joint_limits[ai], in.arm[ai].q_k,
+                                                              in.arm[ai].qd_k, dt_s, lb, ub)
+                                   : next_velocity_bounds(cfg_.joint_limits[ai], in.arm[ai].q_k,
+                                                          in.arm[ai].qd_k, dt_s, lb, ub);
+    if (static_cast<int>(s) > static_cast<int>(worst)) worst = s;
+  }
+
+  problem_.A.conservativeResize(n_eq_, kQpVars);
+  problem_.b.conservativeResize(n_eq_);
+  problem_.C.conservativeResize(n_ineq_, kQpVars);
+  problem_.d.conservativeResize(n_ineq_);
+  out.n_eq = n_eq_;
+  out.n_ineq = n_ineq_;
+
+  return worst;
+}
+
+void QpLaw::step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept {
+  out.status = QpStatus::kInvalidInput;
+  out.relaxation = 0;
+  out.fallback = false;
+  out.brake_alpha = 1.0;
+  out.iterations = 0;
+  out.warm_start_rows = 0;
+  out.n_eq = 0;
+  out.n_ineq = 0;
+  out.active_bounds = 0;
+  out.bounds_status = JointBoundStatus::kOk;
+  for (auto& u : out.unilateral)
+    u = UnilateralRow{};
+
+  const bool valid_dt = std::isfinite(dt_s) && dt_s > 0.0;
+  const bool finite = valid_dt && arm_input_finite(in.arm[0]) && arm_input_finite(in.arm[1]) &&
+                      in.rel.J_rel.allFinite() && in.rel.Jdot_qd.allFinite() &&
+                      in.rel.T_rel.matrix().allFinite() && in.rel.T_rel_ref.matrix().allFinite();
+  if (!finite) {
+    if (valid_dt) brake(in, dt_s, out);
+    return;
+  }
+  const bool dual = in.rel.active;
+  if (dual != last_dual_) {
+    solver_.reset_warm_start();
+    last_dual_ = dual;
+  }
+
+  const bool second = cfg_.order == QpOrder::kSecondOrder;
+  const JointBoundStatus worst = build(in, dt_s, 0, out);
+  out.bounds_status = worst;
+  if (worst == JointBoundStatus::kInvalidLimits) {
+    brake(in, dt_s, out);
+    return;
+  }
+  out.status = solver_.solve(problem_, result_, true);
+  out.iterations = result_.iterations;
+  // The enforced rows and the joint limits conflict (e.g. a coordinate re-enforced while a
+  // joint must brake before its limit): first keep the hard rows, the relative pose and the
+  // unilateral limits as equalities and track the other enforced rows as closely as the limits
+  // allow; then track everything in least squares within the limits (hard rows weighted
+  // highest), which recovers an error the acceleration limits cannot remove in one step.
+  for (int relax = 1; relax <= 2 && out.status != QpStatus::kOptimal; ++relax) {
+    (void)build(in, dt_s, relax, out);
+    out.relaxation = relax;
+    out.status = solver_.solve(problem_, result_, true);
+    out.iterations += result_.iterations;
+  }
+  out.warm_start_rows = result_.warm_start_rows;
+  out.active_bounds = result_.active_rows;
+  if (out.status != QpStatus::kOptimal) {
+    brake(in, dt_s, out);
+    return;
+  }
+  for (int a = 0; a < kArms; ++a) {
+    const auto ai = static_cast<std::size_t>(a);
+    const QpArmInput& arm = in.arm[ai];
+    const JointVec x = result_.x.segment<kJoints>(a * kJoints);
+    if (second) {
+      out.qdd_ref[ai] = x;
+      out.qd_ref[ai] = arm.qd_k + dt_s * x;
+      out.q_ref[ai] = arm.q_k + dt_s * arm.qd_k + 0.5 * dt_s * dt_s * x;
+    } else {
+      out.qd_ref[ai] = x;
+      out.qdd_ref[ai] = (x - arm.qd_k) / dt_s;
+      out.q_ref[ai] = arm.q_k + dt_s * x;
+    }
+  }
+}
+
+}  // namespace tcss::control

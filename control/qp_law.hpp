@@ -1,0 +1,238 @@
+// The optimisation-based set-point law of thesis chapter 6 for both arms, one QP per 4 ms
+// step (docs/qp-law.md). The decision vector always covers both arms (14 variables):
+//
+//   first order  (sections 6.2–6.4)  x = [q̇_L,k+1; q̇_R,k+1]
+//       single-arm skills: eq. (6.6) for each arm (the general problem (6.4) per arm)
+//       dual-arm skill:    eq. (6.10), leader–follower: the left arm carries the task
+//                          constraints and the evasion, the right one follows through the
+//                          relative-pose rows (6.7)–(6.8)
+//   second order (section 6.5)       x = [q̈_L,k+1; q̈_R,k+1], second-order CLIK
+//       single-arm skills: eq. (6.11)
+//       dual-arm skill:    eq. (6.12), both arms evading at once
+//
+// Cost (6.1): Σ_arms w_a ‖q̇_a,k+1 − q̇_a,ev‖². In second order q̇_k+1 = q̇_k + Δt q̈_k+1; the
+// cost is divided by Δt² (same minimiser, better scaling). In the first-order leader–follower
+// form the follower has no evasive velocity; its one free direction (the right arm's own
+// redundancy) is regularised toward the controller's velocity with the small weight
+// `follower_weight` so the Hessian stays positive definite (a tcss choice; the thesis leaves it
+// open).
+//
+// Orientation errors: rows 3..5 of the task Jacobian are the world angular velocity ω (as
+// eq. (5.24) and (6.7) have it), so the orientation error they correct is the rotation vector
+// e_ω = log(R_ref R_kᵀ) (orientation_error()), not a difference of Euler angles: with ω_z
+// relaxed and ω_x, ω_y enforced (the tray skill of section 6.4) a rotation about the vertical
+// changes the Euler angles φ, θ while the tray stays level, and correcting those differences
+// would tilt it. Rows whose return trajectory is active (rs_i = 1) take the Euler-angle
+// difference to the return trajectory, as in chapter 5.
+//
+// Equalities: the enforced rows (cs_i = 1) of each constrained arm, J_i q̇ = ẋ_i + K_i e_i
+// (first order, (5.19)/(6.4); ẋ_i and e_i from the return trajectory when rs_i = 1), or
+// J_i q̈ = ẍ_i + K_D,i ė_i + K_P,i e_i − (J̇q̇)_i (second order, (6.11)); the relative pose rows
+// J_rel q̇ = K_rel e_rel (6.8) or J_rel q̈ = K_D ė_rel + K_P e_rel − J̇_rel q̇ (6.12); the active
+// unilateral limits (6.3)/(6.9). Inequalities: the braking envelopes of the free unilateral
+// limits. Bounds: the joint limits of section 6.2.1 (next_velocity_bounds /
+// next_acceleration_bounds).
+//
+// When the QP has no optimal solution (infeasible, iteration limit) the law solves it again,
+// relaxation 1: only the hard rows (s_hard), the relative pose and the unilateral limits as
+// equalities, the other enforced rows as cost terms of weight `soft_row_weight`; relaxation 2:
+// every row as a cost term (hard, relative and unilateral ones with `hard_row_weight`), i.e.
+// the least-squares tracking the joint limits allow, which also recovers an error that the
+// acceleration limits cannot remove in one step. It reports `relaxation`. If even that fails
+// (only the braking envelopes can conflict with the bounds), it does not use x: it brakes along the
+// current joint-space path, q̇_k+1 = α q̇_k with the smallest α ∈ [0, 1] the acceleration limits
+// allow for every joint of both arms at once (the same α keeps the direction of motion, so the arms
+// slow down together and a held object is not twisted to first order), and reports `fallback`. The
+// caller (firmware) counts it and the supervisor may stop.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "control/arm_types.hpp"
+#include "control/constraints.hpp"
+#include "control/joint_limits.hpp"
+#include "control/kinematics.hpp"
+#include "control/qp_solver.hpp"
+#include "control/unilateral_limit.hpp"
+
+namespace tcss::control {
+
+inline constexpr int kQpVars = 2 * kJoints;
+inline constexpr int kQpMaxEq = 14;
+inline constexpr int kQpMaxIneq = 64;
+inline constexpr int kMaxUnilateralLimits = 4;
+
+using LawQpSolver = QpSolver<kQpVars, kQpMaxEq, kQpMaxIneq>;
+using LawQpProblem = LawQpSolver::Problem;
+using LawQpResult = LawQpSolver::Result;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using ArmJointLimits = std::array<KinematicLimits, kJoints>;
+
+/// The bounds of section 6.2.1 from the robot model's symmetric limits of one arm.
+[[nodiscard]] ArmJointLimits kinematic_limits(const ArmModel& arm) noexcept;
+
+enum class QpOrder : std::uint8_t {
+  kFirstOrder = 1,   ///< eqs. (6.4), (6.6), (6.10): variables q̇_{k+1}
+  kSecondOrder = 2,  ///< eqs. (6.11), (6.12): variables q̈_{k+1}
+};
+[[nodiscard]] const char* to_string(QpOrder o) noexcept;
+
+struct QpLawConfig {
+  QpOrder order = QpOrder::kSecondOrder;
+  std::array<ArmJointLimits, kArms> joint_limits{};
+  TaskVec K = TaskVec::Constant(10.0);     ///< first-order gain (1/s), eq. (6.4)
+  TaskVec K_D = TaskVec::Constant(20.0);   ///< second-order gains, eq. (6.11)
+  TaskVec K_P = TaskVec::Constant(100.0);  ///< (critically damped for K_D² = 4 K_P)
+  Vec6 K_rel = Vec6::Constant(10.0);       ///< eq. (6.8)
+  Vec6 K_D_rel = Vec6::Constant(20.0);     ///< eq. (6.12)
+  Vec6 K_P_rel = Vec6::Constant(100.0);
+  double follower_weight = 1e-3;  ///< first-order dual-arm skill, see the file comment
+  double soft_row_weight = 1e4;   ///< weight of non-hard rows in the relaxed retries
+  double hard_row_weight = 1e7;   ///< weight of hard / relative / unilateral rows in retry 2
+  std::array<UnilateralLimitConfig, kMaxUnilateralLimits> unilateral{};
+  int n_unilateral = 0;
+  QpSettings solver{};
+  /// Empty string when valid, else a sentence (static storage) naming the first problem.
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+/// One arm's state and references at step k, all in the world frame. The caller computes the
+/// kinematics at q_k (kinematics.hpp) and the task-space reference from the controller's joint
+/// reference: x_ref = x_task(q_ref_ic), xd_ref = J(q_k) q̇_ref_ic (as the chapter 5 law) and, for
+/// the second order, xdd_ref = J(q_k) q̈_ref_ic + (J̇ q̇_ref_ic).
+struct QpArmInput {
+  JointVec q_k = JointVec::Zero();   ///< position set point of step k
+  JointVec qd_k = JointVec::Zero();  ///< velocity set point of step k
+  TaskVec x_k = TaskVec::Zero();     ///< task coordinates at q_k
+  Mat3 R_k = Mat3::Identity();       ///< TCP orientation at q_k
+  Mat3 R_ref = Mat3::Identity();     ///< TCP orientation of the reference
+  TaskJacobian J = TaskJacobian::Zero();
+  TaskVec Jdot_qd = TaskVec::Zero();  ///< J̇(q_k, q̇_k) q̇_k (second order only)
+  TaskVec x_ref = TaskVec::Zero();
+  TaskVec xd_ref = TaskVec::Zero();
+  TaskVec xdd_ref = TaskVec::Zero();  ///< second order only
+  CsVector cs{1, 1, 1, 1, 1, 1, 1};   ///< eq. (3.11)
+  Selection hard{};                   ///< s_hard of the skill: rows never softened
+  CoordFlags rs{};                    ///< return trajectory active, eq. (5.15)
+  TaskVec x_ret = TaskVec::Zero();
+  TaskVec xd_ret = TaskVec::Zero();
+  TaskVec xdd_ret = TaskVec::Zero();
+  JointVec qd_ev = JointVec::Zero();  ///< evasive velocity, eq. (3.10)
+  JointVec qd_ic = JointVec::Zero();  ///< controller velocity (follower regularisation)
+};
+
+/// The dual-arm skill: the right TCP's pose in the left TCP frame is held (eqs. (6.7)–(6.8)).
+struct QpRelativeInput {
+  bool active = false;
+  Eigen::Isometry3d T_rel_ref = Eigen::Isometry3d::Identity();  ///< pose to hold
+  Eigen::Isometry3d T_rel = Eigen::Isometry3d::Identity();      ///< relative_pose() at q_k
+  RelativeJacobian J_rel = RelativeJacobian::Zero();            ///< eq. (6.7) at q_k
+  Vec6 Jdot_qd = Vec6::Zero();  ///< J̇_rel q̇_k (second order only)
+};
+
+struct QpLawInput {
+  std::array<QpArmInput, kArms> arm{};
+  QpRelativeInput rel{};
+};
+
+struct QpLawOutput {
+  std::array<JointVec, kArms> q_ref{JointVec::Zero(), JointVec::Zero()};    ///< q_{k+1}
+  std::array<JointVec, kArms> qd_ref{JointVec::Zero(), JointVec::Zero()};   ///< q̇_{k+1}
+  std::array<JointVec, kArms> qdd_ref{JointVec::Zero(), JointVec::Zero()};  ///< q̈_{k+1}
+  QpStatus status = QpStatus::kInvalidInput;
+  /// 0: solved as posed; 1: non-hard rows tracked in least squares; 2: every row tracked in
+  /// least squares within the limits (see the file comment).
+  int relaxation = 0;
+  bool fallback = false;  ///< no optimal solution even then: path-consistent braking was used
+  double brake_alpha = 1.0;
+  int iterations = 0;
+  int warm_start_rows = 0;
+  int n_eq = 0;
+  int n_ineq = 0;
+  int active_bounds = 0;
+  JointBoundStatus bounds_status = JointBoundStatus::kOk;
+  std::array<UnilateralRow, kMaxUnilateralLimits> unilateral{};
+};
+
+/// The controller's joint reference of one arm at step k.
+struct ArmReference {
+  JointVec q_ic = JointVec::Zero();
+  JointVec qd_ic = JointVec::Zero();
+  JointVec qdd_ic = JointVec::Zero();  ///< e.g. the difference of the last two qd_ic
+};
+
+/// Fills the kinematic parts of a QpLawInput from joint states: x_k and J at q_k, J̇q̇ by a
+/// forward difference of the kinematics along q̇_k (J̇ ≈ (J(q_k + h q̇_k) − J(q_k))/h, h = 1e-5 s),
+/// x_ref = x_task(q_ic), xd_ref = J(q_ic) q̇_ic, xdd_ref = J(q_ic) q̈_ic + J̇ q̇_ic (J̇ taken at
+/// q_k), and for the dual-arm skill T_rel, J_rel (6.7) and J̇_rel q̇. Leaves cs, rs, the return
+/// trajectories, the evasive velocities and T_rel_ref to the caller. Three forward kinematics
+/// per arm.
+class QpInputBuilder {
+ public:
+  static constexpr double kDifferenceStep_s = 1e-5;
+  /// False when a state is not finite (the input is then not complete).
+  /// @rt_safe
+  [[nodiscard]] bool build(const RobotModel& model, const std::array<JointVec, kArms>& q_k,
+                           const std::array<JointVec, kArms>& qd_k,
+                           const std::array<ArmReference, kArms>& ref, bool dual,
+                           QpLawInput& in) noexcept;
+  [[nodiscard]] const ArmKinematics& now(int arm) const noexcept {
+    return now_[static_cast<std::size_t>(arm)];
+  }
+  [[nodiscard]] const ArmKinematics& reference(int arm) const noexcept {
+    return ref_[static_cast<std::size_t>(arm)];
+  }
+  /// Kinematic status at q_k of the last build() (swivel degeneracy shows here).
+  [[nodiscard]] KinematicsStatus status(int arm) const noexcept {
+    return status_[static_cast<std::size_t>(arm)];
+  }
+
+ private:
+  std::array<ArmKinematics, kArms> now_{};
+  std::array<ArmKinematics, kArms> ahead_{};
+  std::array<ArmKinematics, kArms> ref_{};
+  std::array<KinematicsStatus, kArms> status_{};
+};
+
+class QpLaw {
+ public:
+  /// False (keeping the previous configuration) when cfg.validate() is not empty.
+  [[nodiscard]] bool configure(const QpLawConfig& cfg) noexcept;
+  [[nodiscard]] const QpLawConfig& config() const noexcept { return cfg_; }
+  /// Forget warm start and unilateral states (e.g. on activation).
+  void reset() noexcept;
+
+  /// One step of length dt_s for both arms. `in.rel.active` selects the dual-arm problem.
+  /// @rt_safe
+  void step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept;
+
+  /// The problem of the last step (for tools and tests).
+  [[nodiscard]] const LawQpProblem& problem() const noexcept { return problem_; }
+  [[nodiscard]] const LawQpResult& result() const noexcept { return result_; }
+  [[nodiscard]] const std::array<UnilateralLimit, kMaxUnilateralLimits>& unilateral()
+      const noexcept {
+    return unilateral_;
+  }
+
+ private:
+  void add_eq_row(const Eigen::Ref<const JointRow>& row, int arm, double rhs) noexcept;
+  void add_eq_row14(const Eigen::Matrix<double, 1, kQpVars>& row, double rhs) noexcept;
+  void add_cost_row(const Eigen::Ref<const JointRow>& row, int arm, double rhs,
+                    double weight) noexcept;
+  [[nodiscard]] JointBoundStatus build(const QpLawInput& in, double dt_s, int relax,
+                                       QpLawOutput& out) noexcept;
+  void add_ineq_row(const Eigen::Ref<const JointRow>& row, int arm, double rhs) noexcept;
+  void brake(const QpLawInput& in, double dt_s, QpLawOutput& out) const noexcept;
+
+  QpLawConfig cfg_{};
+  LawQpSolver solver_{};
+  LawQpProblem problem_{};
+  LawQpResult result_{};
+  std::array<UnilateralLimit, kMaxUnilateralLimits> unilateral_{};
+  int n_eq_ = 0;
+  int n_ineq_ = 0;
+  bool last_dual_ = false;
+};
+
+}  // namespace tcss::control
