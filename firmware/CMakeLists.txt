@@ -10,6 +10,8 @@ foreach(main_src IN ITEMS main_firmware.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${main_src})
     add_executable(tcss-firmware ${main_src})
     target_link_libraries(tcss-firmware PRIVATE tcss_firmware)
+    # Last place to look for the default robot model and work cell (--help).
+    target_compile_definitions(tcss-firmware PRIVATE TCSS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   endif()
 endforeach()
 

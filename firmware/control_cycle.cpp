@@ -4,8 +4,10 @@ namespace tcss::firmware {
 
 using drivers::CodecStatus;
 using drivers::JointSample;
+namespace ir = drivers::ir_board;
 
 namespace {
+constexpr int kSensor = static_cast<int>(drivers::BusId::kSensor);
 constexpr int kController = static_cast<int>(drivers::BusId::kController);
 constexpr int kAxes = static_cast<int>(drivers::BusId::kAxes);
 // Frames drained per bus per tick: bounded work even under a flood (the rest waits).
@@ -33,7 +35,7 @@ void ControlCycle::dispatch(int bus, const hal::CanFrame& f) noexcept {
   bool handled = false;
   if (bus == kController) handled = controller_.on_frame(f);
   if (bus == kAxes) handled = axes_.on_frame(f);
-  // The sensor bus has no driver in this build: its frames count as unknown.
+  if (bus == kSensor && sensing_) handled = sensing_->on_frame(f);
   if (!handled) ++c.unknown_id;
 }
 
@@ -48,6 +50,29 @@ void ControlCycle::drain_inputs(std::int64_t t_due_ns) noexcept {
       dispatch(bus, *f);
       ring->pop();
     }
+  }
+}
+
+void ControlCycle::attach_sensing(const SensingConfig& cfg) {
+  sensing_ = std::make_unique<SensorPath>(cfg);
+}
+
+const ObstacleSet& ControlCycle::obstacles() const noexcept {
+  static const ObstacleSet kNone{};
+  return sensing_ ? sensing_->obstacles() : kNone;
+}
+
+void ControlCycle::sense(std::int64_t t_due_ns) noexcept {
+  if (!sensing_) return;
+  sensing_->run(t_due_ns, axes_.feedback());
+  const ir::IrBoardsRx& b = sensing_->boards();
+  BusCounters& c = record_.bus[kSensor];
+  c.crc_errors = c.counter_errors = c.invalid = 0;
+  for (int i = 0; i < ir::kMaxBoards; ++i) {
+    const ir::BoardCounters& bc = b.counters(i);
+    c.crc_errors += bc.crc_errors;
+    c.counter_errors += bc.counter_errors;
+    c.invalid += bc.bad_length + bc.out_of_range + bc.unknown_spot;
   }
 }
 
@@ -91,6 +116,8 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
   // 2. links
   controller_.update(tick.t_due_ns);
   axes_.update(tick.t_due_ns);
+  // 2b. sense
+  sense(tick.t_due_ns);
   // 3. supervise
   drivers::JointStreamRx& sp = controller_.setpoints();
   SupervisorInputs in;
@@ -98,6 +125,7 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
     in.controller[arm] = sp.state(arm);
     in.axes[arm] = axes_.feedback().state(arm);
     in.have_setpoint[arm] = sp.has_latest(arm);
+    if (sensing_) in.sensors[arm] = sensing_->arm_state(arm);
   }
   supervisor_.set_tick(tick.index);
   SupervisorOutput sv = supervisor_.update(in);
@@ -142,6 +170,11 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
     record_.axes_state[arm] = static_cast<std::uint8_t>(axes_.feedback().state(arm));
   }
   record_.faults = sv.faults;
+  last_sv_ = sv;
+  if (sensing_) {
+    sensing_->fill_record(record_.sensing);
+    record_.sensing.force_max_danger = sv.force_max_danger;
+  }
   const std::int64_t t_end = clock.now_ns();
   record_.exec_ns = t_end - tick.t_wake_ns;
   record_.deadline_miss = t_end > tick.t_due_ns + cfg_.period_ns;

@@ -4,6 +4,8 @@
 //                (inputs are assigned to ticks by timestamp, not by arrival) and hand them to
 //                the drivers (decode, E2E check)
 //   2. links     advance the link state machines to the tick's logical time
+//   2b. sense    (when attach_sensing() was called) sensor-board readings and camera skeletons
+//                → the tick's ObstacleSet at the measured arm pose (firmware/sensor_path.hpp)
 //   3. supervise safety supervisor: reactions and latched faults
 //   4. setpoints the set-point law; for now the pass-through of eqs. (5.6)–(5.7):
 //                q_ref = q_ref_ic, qdot_ref = qdot_ref_ic, every controller set point forwarded
@@ -18,10 +20,12 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 
 #include "drivers/axes/axes_link.hpp"
 #include "drivers/controller/controller_link.hpp"
 #include "firmware/frame_tap.hpp"
+#include "firmware/sensor_path.hpp"
 #include "firmware/supervisor.hpp"
 #include "firmware/telemetry.hpp"
 #include "hal/can_bus.hpp"
@@ -60,10 +64,24 @@ class ControlCycle {
   [[nodiscard]] const drivers::axes::AxesLink& axes() const noexcept { return axes_; }
   [[nodiscard]] std::uint64_t telemetry_drops() const noexcept { return telemetry_.drops(); }
 
+  // --- sensing (docs/architecture.md, "The 4 ms tick") -------------------------------------
+  /// Init time, before the first tick: wires the sensor bus into the cycle. Without it the
+  /// sensor bus's frames count as unknown and no board is supervised.
+  void attach_sensing(const SensingConfig& cfg);
+  /// The tick's obstacle set, for the control stage (empty when sensing is not attached).
+  [[nodiscard]] const ObstacleSet& obstacles() const noexcept;
+  /// The sensing phase (nullptr when not attached); the non-const one is for the camera
+  /// driver's push_skeleton_from_non_rt().
+  [[nodiscard]] const SensorPath* sensing() const noexcept { return sensing_.get(); }
+  [[nodiscard]] SensorPath* sensing() noexcept { return sensing_.get(); }
+  /// The supervisor's output of the last tick (force_max_danger per arm among it).
+  [[nodiscard]] const SupervisorOutput& supervision() const noexcept { return last_sv_; }
+
  private:
   void drain_inputs(std::int64_t t_due_ns) noexcept;
   void dispatch(int bus, const hal::CanFrame& f) noexcept;
   bool send(int arm, const drivers::JointSample& s) noexcept;
+  void sense(std::int64_t t_due_ns) noexcept;
 
   CycleConfig cfg_;
   std::array<RxRing*, kBuses> rx_;
@@ -79,6 +97,8 @@ class ControlCycle {
   std::uint64_t tx_dropped_ = 0;
   bool tx_failed_this_tick_ = false;
   CycleRecord record_{};
+  std::unique_ptr<SensorPath> sensing_;  ///< set at init by attach_sensing()
+  SupervisorOutput last_sv_{};
 };
 
 }  // namespace tcss::firmware

@@ -1,5 +1,6 @@
 // tcss-firmware: the external computer. See `tcss-firmware --help` and docs/architecture.md.
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -7,6 +8,7 @@
 #include <fstream>
 #include <string>
 
+#include "control/work_cell.hpp"
 #include "firmware/runtime.hpp"
 
 namespace {
@@ -31,6 +33,16 @@ options:
   --stale-after-ms MS   a stream is stale (hold) when its newest frame is older than
                         this at a tick (default 6: one 4 ms cycle missing + 2 ms jitter)
   --lost-after-ms MS    ... and lost (latched fault) past this (default 14: three cycles)
+  --robot PATH          robot model with the sensor spot layout (docs/robot-model.md;
+                        default config/robot/yumi.toml, looked up in the current directory,
+                        then beside the build tree, then in the source tree)
+  --cell PATH           work cell: fixtures, filter tolerance, robot base pose
+                        (docs/work-cell.md; default config/cell/default.toml, looked up alike)
+  --no-sensors          do not wire the sensor bus: no obstacle points, sensor boards not
+                        supervised (a bench without sensor boards)
+  --board-stale-after-ms MS  a sensor board is stale (arm at maximum danger) when silent
+                        this long (default 120: three 40 ms status periods)
+  --board-lost-after-ms MS   ... and lost (that arm held, latched) past this (default 1000)
   --no-mlock            do not lock memory
   --ready-file PATH     create PATH once the buses are open and the tasks run
   --quiet               no human summary on stdout
@@ -40,6 +52,31 @@ options:
 [[noreturn]] void usage_error(const std::string& msg) {
   std::fprintf(stderr, "tcss-firmware: %s\n(see tcss-firmware --help)\n", msg.c_str());
   std::exit(2);
+}
+
+bool file_exists(const std::string& p) {
+  struct stat st {};
+  return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+/// A default config file: relative to the current directory, then to the source tree the
+/// binary was built from (build/bin/ → ../../), then the configured source directory.
+std::string resolve_default(const char* rel) {
+  if (file_exists(rel)) return rel;
+  char exe[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof(exe) - 1);
+  if (n > 0) {
+    exe[n] = '\0';
+    std::string dir(exe);
+    dir = dir.substr(0, dir.rfind('/'));
+    const std::string p = dir + "/../../" + rel;
+    if (file_exists(p)) return p;
+  }
+#ifdef TCSS_SOURCE_DIR
+  const std::string p = std::string(TCSS_SOURCE_DIR) + "/" + rel;
+  if (file_exists(p)) return p;
+#endif
+  return rel;  // reported as unreadable by the loader
 }
 
 double parse_number(const char* opt, const char* v) {
@@ -55,6 +92,9 @@ int main(int argc, char** argv) {
   using namespace tcss;
   firmware::RuntimeConfig cfg;
   std::string transport = "auto";
+  std::string robot_path;
+  std::string cell_path;
+  bool sensors = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -97,6 +137,18 @@ int main(int argc, char** argv) {
       } else {
         c.lost_after_ns = x.lost_after_ns = ns;
       }
+    } else if (a == "--robot") {
+      robot_path = value();
+    } else if (a == "--cell") {
+      cell_path = value();
+    } else if (a == "--no-sensors") {
+      sensors = false;
+    } else if (a == "--board-stale-after-ms" || a == "--board-lost-after-ms") {
+      const double ms = parse_number(a.c_str(), value());
+      if (ms <= 0) usage_error(a + " must be positive");
+      auto& t = cfg.sensing.board_timeouts;
+      (a == "--board-stale-after-ms" ? t.stale_after_ns : t.lost_after_ns) =
+          static_cast<std::int64_t>(ms * 1e6);
     } else if (a == "--no-mlock") {
       cfg.rt.lock_memory = false;
     } else if (a == "--ready-file") {
@@ -109,6 +161,30 @@ int main(int argc, char** argv) {
   }
   if (cfg.cycle.controller_timeouts.lost_after_ns < cfg.cycle.controller_timeouts.stale_after_ns) {
     usage_error("--lost-after-ms must not be shorter than --stale-after-ms");
+  }
+  if (cfg.sensing.board_timeouts.lost_after_ns < cfg.sensing.board_timeouts.stale_after_ns) {
+    usage_error("--board-lost-after-ms must not be shorter than --board-stale-after-ms");
+  }
+  if (sensors) {
+    // Init time: the robot model and the work cell; a bad file stops the firmware here.
+    if (robot_path.empty()) robot_path = resolve_default(control::kDefaultRobotModelPath);
+    if (cell_path.empty()) cell_path = resolve_default(control::kDefaultWorkCellPath);
+    const control::ModelLoadResult rm =
+        control::load_robot_model_file(robot_path, cfg.sensing.robot);
+    if (!rm.ok()) {
+      std::fprintf(stderr, "tcss-firmware: %s\n", rm.message().c_str());
+      return 2;
+    }
+    control::WorkCellConfig cell;
+    const control::ModelLoadResult rc = control::load_work_cell_file(cell_path, cell);
+    if (!rc.ok()) {
+      std::fprintf(stderr, "tcss-firmware: %s\n", rc.message().c_str());
+      return 2;
+    }
+    control::apply_robot_base(cell.T_world_robot, cfg.sensing.robot);
+    cfg.sensing.cell = cell.cell;
+    cfg.sensing.filter_tolerance_m = cell.filter_tolerance_m;
+    cfg.sensing.enabled = true;
   }
   if (transport == "auto") {
     cfg.transport =
@@ -157,6 +233,23 @@ int main(int argc, char** argv) {
       }
     }
     std::printf("%s\n", any ? "" : "none");
+    if (cfg.sensing.enabled) {
+      const auto& sr = s.last.sensing;
+      int configured = 0, heard = 0;
+      for (const auto& b : sr.boards) {
+        configured += b.configured ? 1 : 0;
+        heard += b.configured && b.readings > 0 ? 1 : 0;
+      }
+      std::printf(
+          "  sensing: %d of %d boards heard, %llu readings, %llu obstacle points (max %u per "
+          "tick), max-danger ticks left %llu right %llu\n",
+          heard, configured, static_cast<unsigned long long>(s.sensor_readings),
+          static_cast<unsigned long long>(s.obstacle_points), s.max_obstacle_points,
+          static_cast<unsigned long long>(s.max_danger_ticks[0]),
+          static_cast<unsigned long long>(s.max_danger_ticks[1]));
+    } else {
+      std::printf("  sensing: off (--no-sensors)\n");
+    }
     constexpr const char* kNames[] = {"sensor", "controller", "axes"};
     for (int b = 0; b < firmware::kBuses; ++b) {
       const auto& c = result.bus[b];

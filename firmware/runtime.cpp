@@ -15,6 +15,7 @@
 #include "drivers/axes/axes_link.hpp"
 #include "drivers/controller/controller_link.hpp"
 #include "firmware/frame_log.hpp"
+#include "firmware/sensing_summary.hpp"
 #include "hal/clock.hpp"
 #include "hal/log_writer.hpp"
 #include "hal/periodic_timer.hpp"
@@ -123,6 +124,7 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
   auto cycle = std::make_unique<ControlCycle>(
       cfg.cycle, std::array<RxRing*, kBuses>{&(*rings)[0], &(*rings)[1], &(*rings)[2]}, *axes_tx,
       *telemetry, log.get());
+  if (cfg.sensing.enabled) cycle->attach_sensing(cfg.sensing);
   auto stats = std::make_unique<TelemetryStats>();
 
   result.rt = hal::setup_process_rt(cfg.rt);
@@ -266,6 +268,7 @@ std::string summary_json(const RuntimeConfig& cfg, const RuntimeResult& r) {
       {"hold_cycles", r.stats.hold_cycles},
       {"frames", frames},
       {"faults", faults},
+      {"sensing", sensing_summary_json(r.stats)},
       {"telemetry_drops", r.telemetry_drops},
       {"log", {{"frames_written", r.log_frames_written}, {"frames_lost", r.log_frames_lost}}},
       {"rt",

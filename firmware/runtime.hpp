@@ -38,7 +38,8 @@ struct RuntimeConfig {
   int control_cpu = -1;
   CycleConfig cycle{};
   bool quiet = false;
-  std::string ready_file;  ///< created once the buses are open and the tasks run ("" = none)
+  std::string ready_file;   ///< created once the buses are open and the tasks run ("" = none)
+  SensingConfig sensing{};  ///< robot model and work cell, loaded by main() (enabled = wired)
 };
 
 struct RuntimeResult {

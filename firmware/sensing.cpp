@@ -24,15 +24,19 @@ SensingStage::SensingStage(const control::RobotModel& model, const control::Work
   }
 }
 
-void SensingStage::process(const ir::IrBoardsRx& rx,
-                           const std::array<control::JointVec, control::kArms>& q_meas,
-                           const std::array<control::ArmKinematics, control::kArms>& arms,
-                           std::int64_t t_tick_ns, ObstacleSet& out) noexcept {
+void SensingStage::start_set(std::int64_t t_tick_ns, ObstacleSet& out) noexcept {
   out.seq = seq_++;
   out.t_tick_ns = t_tick_ns;
   out.count = 0;
   out.readings = out.own_arm = out.fixture = out.nothing_in_range = out.too_close = 0;
-  out.spot_faults = out.unmapped = out.overflow = 0;
+  out.spot_faults = out.unmapped = out.overflow = out.no_pose = out.camera_points = 0;
+}
+
+void SensingStage::process(const ir::IrBoardsRx& rx,
+                           const std::array<control::JointVec, control::kArms>& q_meas,
+                           const std::array<control::ArmKinematics, control::kArms>& arms,
+                           std::int64_t t_tick_ns, ObstacleSet& out) noexcept {
+  start_set(t_tick_ns, out);
   // T_DH,i^R of eq. (5.23) for every link of both arms, at the measured pose (the robot model
   // carries T_w^R as each arm's base transform, so these frames are already in the world).
   std::array<std::array<Eigen::Isometry3d, control::kLinks>, control::kArms> T{};
@@ -82,7 +86,12 @@ void SensingStage::process(const ir::IrBoardsRx& rx,
       continue;
     }
     out.points[static_cast<std::size_t>(out.count++)] =
-        ObstaclePoint{r_o, tr.t_rx_ns, tr.board, tr.r.spot, static_cast<std::uint8_t>(ref.arm)};
+        ObstaclePoint{r_o,
+                      tr.t_rx_ns,
+                      tr.board,
+                      tr.r.spot,
+                      static_cast<std::uint8_t>(ref.arm),
+                      ObstacleSource::kIrSpot};
   }
 }
 

@@ -20,12 +20,19 @@ namespace tcss::firmware {
 
 inline constexpr int kMaxObstaclePoints = 128;
 
+/// Where an obstacle point came from.
+enum class ObstacleSource : std::uint8_t {
+  kIrSpot,       ///< an infrared spot's reading, eqs. (5.22)-(5.23)
+  kDepthCamera,  ///< a skeleton joint of a depth camera (thesis, section 6.4.2)
+};
+
 struct ObstaclePoint {
   control::Vec3 r_o_m = control::Vec3::Zero();
   std::int64_t t_rx_ns = 0;  ///< sample time: the reading's receive time
   std::uint8_t board = 0;
   std::uint8_t spot = 0;
-  std::uint8_t arm = 0;  ///< the arm the spot sits on
+  std::uint8_t arm = 0;  ///< the arm the spot sits on (IR spots only)
+  ObstacleSource source = ObstacleSource::kIrSpot;
 };
 
 /// All unexplained obstacle points of one tick, with the story of the others (STYLE.md 6).
@@ -41,8 +48,10 @@ struct ObstacleSet {
   std::uint16_t nothing_in_range = 0;
   std::uint16_t too_close = 0;  ///< kept as points at 8 cm
   std::uint16_t spot_faults = 0;
-  std::uint16_t unmapped = 0;  ///< board/spot not in the robot's layout
-  std::uint16_t overflow = 0;  ///< points beyond kMaxObstaclePoints
+  std::uint16_t unmapped = 0;       ///< board/spot not in the robot's layout
+  std::uint16_t overflow = 0;       ///< points beyond kMaxObstaclePoints
+  std::uint16_t no_pose = 0;        ///< readings dropped: no measured arm pose yet
+  std::uint16_t camera_points = 0;  ///< depth-camera skeleton points among `points`
 };
 
 /// Ring between the sensing stage (producer) and the control law (consumer), when they run on
@@ -60,6 +69,9 @@ class SensingStage {
                const std::array<control::JointVec, control::kArms>& q_meas,
                const std::array<control::ArmKinematics, control::kArms>& arms,
                std::int64_t t_tick_ns, ObstacleSet& out) noexcept;
+
+  /// @rt_safe Starts `out` as the empty set of tick t_tick_ns (process() does this first).
+  void start_set(std::int64_t t_tick_ns, ObstacleSet& out) noexcept;
 
   /// Spots fitted per board, as the robot model wires them (for IrBoardsRx).
   [[nodiscard]] const std::array<std::uint8_t, drivers::ir_board::kMaxBoards>& spots_per_board()

@@ -22,13 +22,22 @@ SupervisorOutput SafetySupervisor::update(const SupervisorInputs& in) noexcept {
     if (in.controller[arm] == LinkState::kStale) stale = true;
     if (in.axes[arm] == LinkState::kLost) raise(kFaultAxesLost, out);
   }
+  for (int arm = 0; arm < 2; ++arm) {
+    // Sensor boards (docs/safety.md): stale → maximum danger; lost → that arm held, latched.
+    const LinkState s = in.sensors[arm];
+    if (s == LinkState::kLost) {
+      raise(kFaultSensorLost, out);
+      sensor_hold_[arm] = true;
+    }
+    out.force_max_danger[arm] = s == LinkState::kStale || s == LinkState::kLost;
+  }
   if (in.tx_failed) raise(kFaultTxFailed, out);
   if (in.bus_error) raise(kFaultBusError, out);
   const bool latched_hold = (faults_ & (kFaultControllerLost | kFaultAxesLost)) != 0;
   for (int arm = 0; arm < 2; ++arm) {
     if (!in.have_setpoint[arm]) {
       out.reaction[arm] = Reaction::kIdle;
-    } else if (latched_hold || stale) {
+    } else if (latched_hold || stale || sensor_hold_[arm]) {
       out.reaction[arm] = Reaction::kHold;
     } else {
       out.reaction[arm] = Reaction::kPassThrough;

@@ -5,6 +5,8 @@
 //   controller set points lost (three cycles missing) → fault controller_lost, hold latched
 //   axes feedback lost (three cycles missing)          → fault axes_lost, hold latched
 //   set point not sendable (tx queue full twice)       → fault tx_failed (reported)
+//   a sensor board of an arm stale (3 periods silent)  → force_max_danger for that arm
+//   ... and lost (silent past 1 s)                     → fault sensor_lost, that arm held, latched
 // Holding means: the last position set point sent to that arm, zero velocity, flag kJointHold.
 // Both arms hold together: the two streams come from one controller and a dual-arm task
 // couples the arms. A latched fault is cleared only by restarting the firmware.
@@ -24,12 +26,18 @@ struct SupervisorInputs {
   std::array<bool, 2> have_setpoint{};  ///< a controller set point was ever received
   bool tx_failed = false;
   bool bus_error = false;
+  /// Worst link state of the sensor boards on each arm (firmware/sensor_path.hpp); the
+  /// default (wait_first_frame) means no board to watch.
+  std::array<drivers::LinkState, 2> sensors{};
 };
 
 struct SupervisorOutput {
   std::array<Reaction, 2> reaction{};
   std::uint32_t faults = 0;      ///< latched
   std::uint32_t new_faults = 0;  ///< raised this tick
+  /// The arm's proximity sensing cannot be trusted: the control stage treats the arm as at
+  /// maximum danger (skill constraints suspended, the controller told to stop the path).
+  std::array<bool, 2> force_max_danger{};
 };
 
 class SafetySupervisor {
@@ -37,6 +45,8 @@ class SafetySupervisor {
   /// @rt_safe
   SupervisorOutput update(const SupervisorInputs& in) noexcept;
   [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
+  /// True once a lost sensor board has latched the hold of `arm`.
+  [[nodiscard]] bool sensor_hold(int arm) const noexcept { return sensor_hold_[arm]; }
   /// Tick index at which each fault was first raised (valid where the bit is set).
   [[nodiscard]] std::uint64_t raised_at(int bit) const noexcept { return raised_at_[bit]; }
   void set_tick(std::uint64_t tick) noexcept { tick_ = tick; }
@@ -44,6 +54,7 @@ class SafetySupervisor {
  private:
   void raise(std::uint32_t bit, SupervisorOutput& out) noexcept;
   std::uint32_t faults_ = 0;
+  std::array<bool, 2> sensor_hold_{};  ///< latched per arm by a lost sensor board
   std::uint64_t tick_ = 0;
   std::array<std::uint64_t, kFaultCount> raised_at_{};
 };

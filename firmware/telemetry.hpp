@@ -19,11 +19,12 @@ enum Fault : std::uint32_t {
   kFaultAxesLost = 1u << 1,        ///< axes feedback missing 3 cycles (latched hold)
   kFaultTxFailed = 1u << 2,        ///< a set point could not be sent to the axes bus
   kFaultBusError = 1u << 3,        ///< a bus reported an error (error frame or I/O error)
+  kFaultSensorLost = 1u << 4,      ///< a sensor board silent past its lost timeout (held arm)
 };
-inline constexpr int kFaultCount = 4;
+inline constexpr int kFaultCount = 5;
 [[nodiscard]] constexpr const char* fault_name(int bit) noexcept {
   constexpr const char* kNames[kFaultCount] = {"controller_lost", "axes_lost", "tx_failed",
-                                               "bus_error"};
+                                               "bus_error", "sensor_lost"};
   return bit >= 0 && bit < kFaultCount ? kNames[bit] : "unknown";
 }
 
@@ -45,6 +46,30 @@ struct BusCounters {
   std::uint64_t invalid = 0;     ///< bad length, out-of-range values, reserved bits
 };
 
+inline constexpr int kTelemetryBoards = 32;  ///< drivers::ir_board::kMaxBoards
+
+/// One sensor board as the firmware sees it (cumulative counters, state now).
+struct BoardRecord {
+  std::uint32_t readings = 0;
+  std::uint32_t errors = 0;  ///< crc + counter + length + range + unknown-spot errors
+  std::uint32_t frames_lost = 0;
+  std::uint8_t state = 0;  ///< drivers::LinkState
+  bool configured = false;
+};
+
+/// The sensing phase of one tick (firmware/sensor_path.hpp).
+struct SensingRecord {
+  bool enabled = false;
+  std::uint16_t obstacle_points = 0;  ///< points in this tick's ObstacleSet
+  std::uint16_t readings = 0;         ///< spot readings processed this tick
+  std::uint16_t own_arm = 0;          ///< ... explained by the arms
+  std::uint16_t fixture = 0;          ///< ... explained by the work cell
+  std::uint16_t camera_points = 0;
+  std::uint16_t no_pose = 0;               ///< readings dropped: no measured pose yet
+  std::array<bool, 2> force_max_danger{};  ///< supervisor: a board of the arm is stale/lost
+  std::array<BoardRecord, kTelemetryBoards> boards{};
+};
+
 struct CycleRecord {
   std::uint64_t tick = 0;
   std::int64_t t_due_ns = 0;
@@ -62,6 +87,7 @@ struct CycleRecord {
   std::uint16_t setpoints_forwarded = 0;  ///< this tick
   std::uint16_t hold_frames = 0;          ///< this tick
   std::array<BusCounters, kBuses> bus{};  ///< cumulative
+  SensingRecord sensing{};
 };
 
 /// Ring between the control task (producer) and the telemetry task (consumer).

@@ -28,6 +28,19 @@ void TelemetryStats::add(const CycleRecord& r) noexcept {
     if ((raised >> b) & 1u) fault_first_tick[static_cast<std::size_t>(b)] = r.tick;
   }
   faults |= r.faults;
+  sensor_readings += r.sensing.readings;
+  obstacle_points += r.sensing.obstacle_points;
+  if (r.sensing.obstacle_points > 0) ++obstacle_ticks;
+  if (r.sensing.obstacle_points > max_obstacle_points) {
+    max_obstacle_points = r.sensing.obstacle_points;
+  }
+  camera_points += r.sensing.camera_points;
+  no_pose_readings += r.sensing.no_pose;
+  for (int a = 0; a < 2; ++a) {
+    if (r.sensing.force_max_danger[static_cast<std::size_t>(a)]) {
+      ++max_danger_ticks[static_cast<std::size_t>(a)];
+    }
+  }
   latency.add(r.latency_ns);
   exec.add(r.exec_ns);
   last = r;

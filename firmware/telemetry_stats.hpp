@@ -42,6 +42,14 @@ struct TelemetryStats {
   std::int64_t max_exec_ns = 0;
   std::uint32_t faults = 0;
   std::array<std::uint64_t, kFaultCount> fault_first_tick{};
+  // Sensing phase (CycleRecord::sensing).
+  std::uint64_t sensor_readings = 0;
+  std::uint64_t obstacle_points = 0;  ///< summed over ticks
+  std::uint64_t obstacle_ticks = 0;   ///< ticks whose ObstacleSet was not empty
+  std::uint32_t max_obstacle_points = 0;
+  std::uint64_t camera_points = 0;
+  std::uint64_t no_pose_readings = 0;
+  std::array<std::uint64_t, 2> max_danger_ticks{};  ///< per arm: force_max_danger ticks
   DurationHistogram latency;
   DurationHistogram exec;
   CycleRecord last{};

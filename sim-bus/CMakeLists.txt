@@ -10,6 +10,10 @@ foreach(peer IN ITEMS controller axes)
   target_link_libraries(tcss-sim-${peer} PRIVATE tcss_sim)
 endforeach()
 
+# The simulated sensor boards (docs/sensor-model.md).
+add_executable(tcss-sim-boards main_sim_boards.cpp)
+target_link_libraries(tcss-sim-boards PRIVATE tcss_sim)
+
 # The emulated IRC5's task-program checker (and, later, runner).
 add_executable(tcss-irc5 main_irc5.cpp)
 target_link_libraries(tcss-irc5 PRIVATE tcss_sim)

@@ -2,6 +2,9 @@
 
 #include "hal/rt_setup.hpp"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -27,6 +30,12 @@ void install_stop_handlers() {
 
 PeerOptions parse_peer_options(int argc, char** argv, const char* prog, const char* what,
                                const char* default_iface) {
+  return parse_peer_options(argc, argv, prog, what, default_iface, "", {});
+}
+
+PeerOptions parse_peer_options(int argc, char** argv, const char* prog, const char* what,
+                               const char* default_iface, const char* extra_help,
+                               const ExtraOptionHandler& extra) {
   PeerOptions o;
   o.iface = default_iface;
   std::string transport = "auto";
@@ -56,8 +65,9 @@ PeerOptions parse_peer_options(int argc, char** argv, const char* prog, const ch
           "  --start-delay-s S wait before the first cycle (default 0)\n"
           "  --record FILE     write the set points sent/received as CSV (docs/logs.md)\n"
           "  --priority N      SCHED_FIFO priority (default 70; 0 = normal scheduling)\n"
+          "%s"
           "  -h, --help        this text\n",
-          prog, what, default_iface);
+          prog, what, default_iface, extra_help);
       std::exit(0);
     } else if (a == "--transport") {
       transport = value();
@@ -72,7 +82,7 @@ PeerOptions parse_peer_options(int argc, char** argv, const char* prog, const ch
     } else if (a == "--priority") {
       o.priority = static_cast<int>(number(a, value()));
       if (o.priority > 99) fail("--priority must be 0..99");
-    } else {
+    } else if (!extra || !extra(a, [&]() -> const char* { return value(); })) {
       fail("unknown option '" + a + "'");
     }
   }
@@ -83,6 +93,20 @@ PeerOptions parse_peer_options(int argc, char** argv, const char* prog, const ch
     fail("--transport must be socketcan, sim or auto");
   }
   return o;
+}
+
+std::string resolve_default_config(const char* rel) {
+  struct stat st {};
+  if (::stat(rel, &st) == 0) return rel;
+  char exe[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof(exe) - 1);
+  if (n > 0) {
+    exe[n] = '\0';
+    std::string dir(exe);
+    const std::string p = dir.substr(0, dir.rfind('/')) + "/../../" + rel;
+    if (::stat(p.c_str(), &st) == 0) return p;
+  }
+  return rel;
 }
 
 void setup_peer_rt(const PeerOptions& o, const char* prog) {

@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <cstddef>
+#include <functional>
 #include <string>
 
 #include "drivers/joint_stream/joint_frame.hpp"
@@ -33,6 +34,20 @@ bool write_setpoint_csv(const std::string& path, const RecordedSetpoint* rows, s
 /// Parses the common options; prints usage/errors and exits on bad input or --help.
 PeerOptions parse_peer_options(int argc, char** argv, const char* prog, const char* what,
                                const char* default_iface);
+
+/// A peer's own options: called with every option the common set does not know; `value()`
+/// takes the option's argument (exits with a message when it is missing). Returns false for an
+/// option it does not know either.
+using ExtraOptionHandler =
+    std::function<bool(const std::string& opt, const std::function<const char*()>& value)>;
+/// As above, with the peer's own options (`extra_help` is appended to --help).
+PeerOptions parse_peer_options(int argc, char** argv, const char* prog, const char* what,
+                               const char* default_iface, const char* extra_help,
+                               const ExtraOptionHandler& extra);
+
+/// A default config file (e.g. "config/cell/default.toml"): relative to the current directory,
+/// else to the source tree the binary was built in (build/bin/ → ../../); else `rel` itself.
+std::string resolve_default_config(const char* rel);
 
 /// Set by SIGINT/SIGTERM once install_stop_handlers() ran.
 extern std::atomic<bool> g_peer_stop;

@@ -129,37 +129,56 @@ int SimulatedBoards::step(std::int64_t t_ns, const std::array<control::JointVec,
       std::int64_t& due = next_ns_[static_cast<std::size_t>(a)][static_cast<std::size_t>(s)];
       if (t_ns < due) continue;
       due += next_period_ns(params_, rng_);
+      if (!measuring_) continue;
       const auto& spot = arm.spots[static_cast<std::size_t>(s)];
       const Eigen::Isometry3d W =
           T[static_cast<std::size_t>(a)][static_cast<std::size_t>(spot.link)] * spot.T_link_spot;
       const Vec3 o = W.translation();
-      const Vec3 d = W.linear().col(2);
+      // The beam: the spot's z axis, or the cone of sim/ir_spot_model.hpp (axis and 4 rim rays
+      // tilted by the half angle about the spot's x and y axes); the nearest hit counts.
+      std::array<Vec3, 5> rays;
+      int n_rays = 1;
+      rays[0] = W.linear().col(2);
+      if (params_.cone) {
+        const double c = std::cos(params_.cone_half_angle_rad);
+        const double sn = std::sin(params_.cone_half_angle_rad);
+        const Vec3 x = W.linear().col(0);
+        const Vec3 y = W.linear().col(1);
+        rays[1] = c * rays[0] + sn * x;
+        rays[2] = c * rays[0] - sn * x;
+        rays[3] = c * rays[0] + sn * y;
+        rays[4] = c * rays[0] - sn * y;
+        n_rays = 5;
+      }
       double best = kNoHit;
       int hit = 0;
-      for (int p = 0; p < world.person_count; ++p) {
-        const PersonPose& person = world.people[static_cast<std::size_t>(p)];
-        for (int c = 0; c < person.part_count; ++c) {
-          const double t = ray_capsule(o, d, person.parts[static_cast<std::size_t>(c)]);
-          if (t < best) {
-            best = t;
-            hit = 1;
+      for (int ri = 0; ri < n_rays; ++ri) {
+        const Vec3& d = rays[static_cast<std::size_t>(ri)];
+        for (int p = 0; p < world.person_count; ++p) {
+          const PersonPose& person = world.people[static_cast<std::size_t>(p)];
+          for (int c = 0; c < person.part_count; ++c) {
+            const double t = ray_capsule(o, d, person.parts[static_cast<std::size_t>(c)]);
+            if (t < best) {
+              best = t;
+              hit = 1;
+            }
           }
         }
-      }
-      for (int b = 0; b < world.box_count; ++b) {
-        const double t = ray_box(o, d, world.boxes[static_cast<std::size_t>(b)]);
-        if (t < best) {
-          best = t;
-          hit = 2;
-        }
-      }
-      for (const auto& ak : k) {
-        for (const auto& l : ak.links) {
-          const double t = ray_capsule(o, d, Capsule{l.r_start_m, l.r_end_m, l.radius_m});
-          if (t > 0.0 && t < best) {
+        for (int b = 0; b < world.box_count; ++b) {
+          const double t = ray_box(o, d, world.boxes[static_cast<std::size_t>(b)]);
+          if (t < best) {
             best = t;
-            hit = 3;
-          }  // 0: the spot's own shell
+            hit = 2;
+          }
+        }
+        for (const auto& ak : k) {
+          for (const auto& l : ak.links) {
+            const double t = ray_capsule(o, d, Capsule{l.r_start_m, l.r_end_m, l.radius_m});
+            if (t > 0.0 && t < best) {
+              best = t;
+              hit = 3;
+            }  // 0: the spot's own shell
+          }
         }
       }
       SpotTruth& tr = truth_[static_cast<std::size_t>(a)][static_cast<std::size_t>(s)];

@@ -60,6 +60,9 @@ class SimulatedBoards {
   }
   [[nodiscard]] std::uint64_t frames_sent() const noexcept { return sent_; }
   [[nodiscard]] std::uint64_t send_failures() const noexcept { return failures_; }
+  /// While false the spots do not measure (their slots pass unused) and the boards send only
+  /// status frames: the simulation does not know the arms' pose yet (no axes feedback).
+  void set_measuring(bool on) noexcept { measuring_ = on; }
   /// Silences board b from t_from_ns to t_to_ns (fault injection).
   void silence_board(int board, std::int64_t t_from_ns, std::int64_t t_to_ns) noexcept;
 
@@ -84,6 +87,7 @@ class SimulatedBoards {
   std::array<std::int64_t, drivers::ir_board::kMaxBoards> silent_from_{};
   std::array<std::int64_t, drivers::ir_board::kMaxBoards> silent_to_{};
   bool started_ = false;
+  bool measuring_ = true;
   std::uint64_t sent_ = 0;
   std::uint64_t failures_ = 0;
 };

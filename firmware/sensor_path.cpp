@@ -1,0 +1,135 @@
+#include "firmware/sensor_path.hpp"
+
+#include "control/kinematics.hpp"
+
+namespace tcss::firmware {
+
+namespace ir = drivers::ir_board;
+using drivers::LinkState;
+
+SensorPath::SensorPath(const SensingConfig& cfg)
+    : model_(cfg.robot),
+      stage_(model_, cfg.cell, cfg.filter_tolerance_m),
+      rx_(stage_.spots_per_board(), cfg.board_timeouts),
+      camera_max_age_ns_(cfg.camera_max_age_ns) {
+  for (int a = 0; a < control::kArms; ++a) {
+    const auto& arm = model_.arms[static_cast<std::size_t>(a)];
+    for (int k = 0; k < arm.spot_count; ++k) {
+      board_arms_[static_cast<std::size_t>(arm.spots[static_cast<std::size_t>(k)].board)] |=
+          static_cast<std::uint8_t>(1u << a);
+    }
+    q_[static_cast<std::size_t>(a)].setZero();
+    qdot_[static_cast<std::size_t>(a)].setZero();
+  }
+  arm_state_.fill(LinkState::kWaitFirstFrame);
+}
+
+bool SensorPath::on_frame(const hal::CanFrame& f) noexcept {
+  return rx_.on_frame(f);
+}
+
+namespace {
+/// Orders link states by severity for the per-arm summary.
+int severity(LinkState s) noexcept {
+  switch (s) {
+    case LinkState::kOperational:
+      return 0;
+    case LinkState::kWaitFirstFrame:
+      return 1;
+    case LinkState::kStale:
+      return 2;
+    case LinkState::kLost:
+      return 3;
+  }
+  return 3;
+}
+}  // namespace
+
+void SensorPath::run(std::int64_t t_due_ns, const drivers::JointStreamRx& feedback) noexcept {
+  if (!started_) {
+    // Every configured board is expected to talk from the first tick on (docs/safety.md).
+    rx_.start(t_due_ns);
+    started_ = true;
+  }
+  rx_.update(t_due_ns);
+  for (int a = 0; a < control::kArms; ++a) {
+    LinkState worst = LinkState::kOperational;
+    bool any = false;
+    for (int b = 0; b < ir::kMaxBoards; ++b) {
+      if ((board_arms_[static_cast<std::size_t>(b)] & (1u << a)) == 0) continue;
+      const LinkState s = rx_.state(b);
+      if (!any || severity(s) > severity(worst)) worst = s;
+      any = true;
+    }
+    arm_state_[static_cast<std::size_t>(a)] = any ? worst : LinkState::kOperational;
+  }
+  // The measured pose: the axes computer's newest feedback of each arm.
+  have_pose_ = feedback.has_latest(0) && feedback.has_latest(1);
+  if (have_pose_) {
+    for (int a = 0; a < control::kArms; ++a) {
+      const drivers::JointSample& s = feedback.latest(a);
+      for (int j = 0; j < control::kJoints; ++j) {
+        q_[static_cast<std::size_t>(a)](j) = s.q_rad(j);
+        qdot_[static_cast<std::size_t>(a)](j) = s.qdot_rad_s(j);
+      }
+    }
+    (void)control::compute_robot_kinematics(model_, q_, qdot_, kin_);
+    stage_.process(rx_, q_, kin_, t_due_ns, set_);
+  } else {
+    // Without a measured pose no reading can be placed in the world (eq. 5.23).
+    const std::uint16_t n = static_cast<std::uint16_t>(rx_.readings());
+    stage_.start_set(t_due_ns, set_);
+    set_.no_pose = n;
+  }
+  add_camera_points(t_due_ns);
+  rx_.clear_tick();
+}
+
+void SensorPath::add_camera_points(std::int64_t t_due_ns) noexcept {
+  // Frames are assigned to ticks by their sample time, like bus frames.
+  for (int n = 0; n < 8; ++n) {
+    const SkeletonFrame* f = camera_.front();
+    if (f == nullptr || f->t_sample_ns > t_due_ns) break;
+    camera_latest_ = *f;
+    have_camera_ = true;
+    camera_.pop();
+  }
+  if (!have_camera_ || camera_latest_.health != 0) return;
+  if (t_due_ns - camera_latest_.t_sample_ns > camera_max_age_ns_) return;
+  // Skeleton joints are people by construction: no known-obstacle filtering (a hand on the arm
+  // must not be explained away by the arm's capsule).
+  for (int i = 0; i < camera_latest_.count && i < kMaxSkeletonPoints; ++i) {
+    if (set_.count == kMaxObstaclePoints) {
+      ++set_.overflow;
+      continue;
+    }
+    const auto& p = camera_latest_.points_world_m[static_cast<std::size_t>(i)];
+    set_.points[static_cast<std::size_t>(set_.count++)] = ObstaclePoint{
+        control::Vec3(p[0], p[1], p[2]), camera_latest_.t_sample_ns,
+        camera_latest_.camera,  static_cast<std::uint8_t>(i), 0, ObstacleSource::kDepthCamera};
+    ++set_.camera_points;
+  }
+}
+
+void SensorPath::fill_record(SensingRecord& out) const noexcept {
+  out.enabled = true;
+  out.obstacle_points = static_cast<std::uint16_t>(set_.count);
+  out.readings = set_.readings;
+  out.own_arm = set_.own_arm;
+  out.fixture = set_.fixture;
+  out.camera_points = set_.camera_points;
+  out.no_pose = set_.no_pose;
+  for (int b = 0; b < ir::kMaxBoards; ++b) {
+    BoardRecord& r = out.boards[static_cast<std::size_t>(b)];
+    r.configured = rx_.configured(b);
+    if (!r.configured) continue;
+    const ir::BoardCounters& c = rx_.counters(b);
+    r.readings = static_cast<std::uint32_t>(c.readings);
+    r.errors = static_cast<std::uint32_t>(c.crc_errors + c.counter_errors + c.out_of_range +
+                                          c.bad_length + c.unknown_spot);
+    r.frames_lost = static_cast<std::uint32_t>(c.frames_lost);
+    r.state = static_cast<std::uint8_t>(rx_.state(b));
+  }
+}
+
+}  // namespace tcss::firmware

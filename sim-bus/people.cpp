@@ -1,0 +1,241 @@
+#include "sim/people.hpp"
+
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace tcss::sim {
+
+PersonPose person_at(const Vec3& feet, double yaw_rad, double height_m) noexcept {
+  PersonPose p = standing_person(Vec3::Zero(), height_m);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw_rad, Vec3::UnitZ()).toRotationMatrix();
+  for (int i = 0; i < p.part_count; ++i) {
+    Capsule& c = p.parts[static_cast<std::size_t>(i)];
+    c.a = feet + R * c.a;
+    c.b = feet + R * c.b;
+  }
+  return p;
+}
+
+void PersonScript::place(double t_s, Eigen::Vector2d& xy_m, double& heading_rad) const noexcept {
+  Eigen::Vector2d dir = Eigen::Vector2d::Zero();
+  if (path.empty()) {
+    xy_m.setZero();
+  } else if (constant_velocity) {
+    const double dt = std::fmax(0.0, t_s - path.front().t_s);
+    xy_m = path.front().xy_m + dt * velocity_mps;
+    dir = velocity_mps;
+  } else if (t_s <= path.front().t_s) {
+    xy_m = path.front().xy_m;
+    if (path.size() > 1) dir = path[1].xy_m - path[0].xy_m;
+  } else if (t_s >= path.back().t_s) {
+    xy_m = path.back().xy_m;
+    if (path.size() > 1) dir = path.back().xy_m - path[path.size() - 2].xy_m;
+  } else {
+    std::size_t i = 1;
+    while (i + 1 < path.size() && path[i].t_s < t_s)
+      ++i;
+    const Waypoint& a = path[i - 1];
+    const Waypoint& b = path[i];
+    const double span = b.t_s - a.t_s;
+    const double u = span > 0.0 ? (t_s - a.t_s) / span : 1.0;
+    xy_m = a.xy_m + u * (b.xy_m - a.xy_m);
+    dir = b.xy_m - a.xy_m;
+  }
+  if (fixed_yaw) {
+    heading_rad = yaw_rad;
+  } else {
+    heading_rad = dir.squaredNorm() > 1e-12 ? std::atan2(dir.y(), dir.x()) : 0.0;
+  }
+}
+
+PersonPose PersonScript::at(double t_s) const noexcept {
+  Eigen::Vector2d xy;
+  double yaw = 0.0;
+  place(t_s, xy, yaw);
+  return person_at(Vec3(xy.x(), xy.y(), 0.0), yaw, height_m);
+}
+
+void PeopleScript::world_at(double t_s, WorldState& world) const noexcept {
+  world.person_count = 0;
+  for (const PersonScript& p : people) {
+    if (world.person_count == kMaxPeople) break;
+    world.people[static_cast<std::size_t>(world.person_count++)] = p.at(t_s);
+  }
+}
+
+void add_cell_fixtures(const control::WorkCellConfig& cell, WorldState& world) noexcept {
+  for (int i = 0; i < cell.cell.box_count && world.box_count < kMaxWorldBoxes; ++i) {
+    const auto& b = cell.cell.boxes[static_cast<std::size_t>(i)];
+    world.boxes[static_cast<std::size_t>(world.box_count++)] = Box{b.T_world_box, b.half_extents_m};
+  }
+}
+
+namespace {
+
+struct PeopleFailure {
+  std::uint32_t line;
+  std::uint32_t column;
+  std::string sentence;
+};
+
+[[noreturn]] void fail(const toml::source_region& w, std::string s) {
+  throw PeopleFailure{w.begin.line, w.begin.column, std::move(s)};
+}
+
+double number(const toml::node& n, const std::string& what) {
+  double x = 0.0;
+  if (const auto* f = n.as_floating_point()) {
+    x = f->get();
+  } else if (const auto* i = n.as_integer()) {
+    x = static_cast<double>(i->get());
+  } else {
+    fail(n.source(), what + " must be a number");
+  }
+  if (!std::isfinite(x)) fail(n.source(), what + " must be finite");
+  return x;
+}
+
+Eigen::Vector2d xy(const toml::node& n, const std::string& what) {
+  const toml::array* a = n.as_array();
+  if (a == nullptr || a->size() != 2) fail(n.source(), what + " must be [x, y] in metres");
+  return {number(*a->get(0), what + "[0]"), number(*a->get(1), what + "[1]")};
+}
+
+void check_keys(const toml::table& t, std::initializer_list<const char*> allowed,
+                const std::string& what) {
+  for (auto&& [key, node] : t) {
+    bool known = false;
+    std::string list;
+    for (const char* k : allowed) {
+      known = known || key.str() == k;
+      list += (list.empty() ? "" : ", ") + std::string(k);
+    }
+    if (!known) {
+      fail(key.source(), "unknown key '" + std::string(key.str()) + "' in " + what +
+                             "; the keys allowed there are: " + list);
+    }
+  }
+}
+
+PersonScript parse_person(const toml::table& t, const std::string& what) {
+  check_keys(t, {"name", "height_m", "yaw_rad", "waypoints", "start_xy_m", "velocity_mps",
+                 "start_s"},
+             what);
+  PersonScript p;
+  p.name = what;
+  if (const toml::node* n = t.get("name")) {
+    if (const auto* s = n->as_string()) p.name = s->get();
+  }
+  if (const toml::node* n = t.get("height_m")) {
+    p.height_m = number(*n, what + " height_m");
+    if (p.height_m < 0.5 || p.height_m > 2.5) {
+      fail(n->source(), what + " height_m must be between 0.5 and 2.5 m");
+    }
+  }
+  if (const toml::node* n = t.get("yaw_rad")) {
+    p.fixed_yaw = true;
+    p.yaw_rad = number(*n, what + " yaw_rad");
+  }
+  const toml::node* wps = t.get("waypoints");
+  const toml::node* start = t.get("start_xy_m");
+  if ((wps != nullptr) == (start != nullptr)) {
+    fail(t.source(), what + " needs either waypoints = [{ t_s = .., xy_m = [x, y] }, ..] or "
+                            "start_xy_m = [x, y] with velocity_mps = [vx, vy]");
+  }
+  if (wps != nullptr) {
+    const toml::array* arr = wps->as_array();
+    if (arr == nullptr || arr->empty()) {
+      fail(wps->source(), what + " waypoints must be a non-empty array of { t_s, xy_m }");
+    }
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      const std::string w = what + " waypoint " + std::to_string(i + 1);
+      const toml::table* wt = arr->get(i)->as_table();
+      if (wt == nullptr) fail(arr->get(i)->source(), w + " must be { t_s = .., xy_m = [x, y] }");
+      check_keys(*wt, {"t_s", "xy_m"}, w);
+      const toml::node* tn = wt->get("t_s");
+      const toml::node* xn = wt->get("xy_m");
+      if (tn == nullptr || xn == nullptr) fail(wt->source(), w + " needs t_s and xy_m");
+      Waypoint wp{number(*tn, w + " t_s"), xy(*xn, w + " xy_m")};
+      if (!p.path.empty() && !(wp.t_s > p.path.back().t_s)) {
+        fail(tn->source(), w + " t_s must be later than the waypoint before it");
+      }
+      p.path.push_back(wp);
+    }
+  } else {
+    const toml::node* v = t.get("velocity_mps");
+    if (v == nullptr) fail(t.source(), what + " has start_xy_m but no velocity_mps = [vx, vy]");
+    double t0 = 0.0;
+    if (const toml::node* n = t.get("start_s")) t0 = number(*n, what + " start_s");
+    p.path.push_back({t0, xy(*start, what + " start_xy_m")});
+    p.constant_velocity = true;
+    p.velocity_mps = xy(*v, what + " velocity_mps");
+    if (p.velocity_mps.norm() > 3.0) {
+      fail(v->source(), what + " velocity_mps is over 3 m/s; a walking person is under 2 m/s");
+    }
+  }
+  return p;
+}
+
+}  // namespace
+
+control::ModelLoadResult load_people_string(std::string_view text, const std::string& source,
+                                            PeopleScript& out) {
+  control::ModelLoadResult r;
+  r.file = source;
+  try {
+    toml::table root;
+    try {
+      root = toml::parse(text, std::string_view(source));
+    } catch (const toml::parse_error& e) {
+      r.status = control::ModelLoadStatus::kSyntaxError;
+      r.line = e.source().begin.line;
+      r.column = e.source().begin.column;
+      r.sentence = "not valid TOML: " + std::string(e.description());
+      return r;
+    }
+    check_keys(root, {"person"}, "the people file");
+    PeopleScript s;
+    if (const toml::node* n = root.get("person")) {
+      const toml::array* arr = n->as_array();
+      if (arr == nullptr || !arr->is_array_of_tables()) {
+        fail(n->source(), "'person' must be written as [[person]] tables");
+      }
+      if (arr->size() > static_cast<std::size_t>(kMaxPeople)) {
+        fail(n->source(), "more than " + std::to_string(kMaxPeople) + " people");
+      }
+      for (std::size_t i = 0; i < arr->size(); ++i) {
+        s.people.push_back(
+            parse_person(*arr->get(i)->as_table(), "[[person]] number " + std::to_string(i + 1)));
+      }
+    }
+    out = std::move(s);
+  } catch (const PeopleFailure& f) {
+    r.status = control::ModelLoadStatus::kInvalid;
+    r.line = f.line;
+    r.column = f.column;
+    r.sentence = f.sentence;
+  } catch (...) {
+    r.status = control::ModelLoadStatus::kInvalid;
+    r.sentence = "unexpected failure while reading the people file";
+  }
+  return r;
+}
+
+control::ModelLoadResult load_people_file(const std::string& path, PeopleScript& out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    control::ModelLoadResult r;
+    r.status = control::ModelLoadStatus::kFileUnreadable;
+    r.file = path;
+    r.sentence = "cannot open the people file; check the path";
+    return r;
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  return load_people_string(text.str(), path, out);
+}
+
+}  // namespace tcss::sim
