@@ -100,8 +100,8 @@ double positive(const toml::table& t, const char* key, const std::string& what, 
 void add_box(WorkCellConfig& c, const toml::node& where, const std::string& name,
              const FixtureBox& box) {
   if (c.cell.box_count == kMaxFixtures) {
-    fail(where.source(), "more than " + std::to_string(kMaxFixtures) +
-                             " fixtures; merge some into larger boxes");
+    fail(where.source(),
+         "more than " + std::to_string(kMaxFixtures) + " fixtures; merge some into larger boxes");
   }
   c.fixture_names[static_cast<std::size_t>(c.cell.box_count)] = name;
   c.cell.boxes[static_cast<std::size_t>(c.cell.box_count++)] = box;
@@ -140,8 +140,8 @@ void parse_root(const toml::table& root, WorkCellConfig& c) {
         // A table top: its upper surface's centre, its size in x and y and its thickness,
         // turned by yaw about the vertical.
         check_keys(t, {"name", "top_center_m", "size_m", "thickness_m", "yaw_rad"}, what);
-        const Vec3 top = vec<3>(require(t, "top_center_m", what, "[x, y, z] (metres)"),
-                                what + " top_center_m");
+        const Vec3 top =
+            vec<3>(require(t, "top_center_m", what, "[x, y, z] (metres)"), what + " top_center_m");
         const toml::node& size_node = require(t, "size_m", what, "[length x, width y] (metres)");
         const Eigen::Vector2d size = vec<2>(size_node, what + " size_m");
         if (!(size.minCoeff() > 0.0)) fail(size_node.source(), what + " size_m must be positive");
@@ -153,9 +153,8 @@ void parse_root(const toml::table& root, WorkCellConfig& c) {
         box.half_extents_m = Vec3(size.x() / 2.0, size.y() / 2.0, thick / 2.0);
       } else {
         check_keys(t, {"name", "pose", "half_extents_m"}, what);
-        box.T_world_box =
-            pose(require(t, "pose", what, "{ xyz_m = [x, y, z], rpy_rad = [r, p, y] }"),
-                 what + " pose");
+        box.T_world_box = pose(
+            require(t, "pose", what, "{ xyz_m = [x, y, z], rpy_rad = [r, p, y] }"), what + " pose");
         const toml::node& h = require(t, "half_extents_m", what, "[hx, hy, hz] (metres)");
         box.half_extents_m = vec<3>(h, what + " half_extents_m");
         if (!(box.half_extents_m.minCoeff() > 0.0)) {

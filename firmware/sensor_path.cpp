@@ -104,9 +104,13 @@ void SensorPath::add_camera_points(std::int64_t t_due_ns) noexcept {
       continue;
     }
     const auto& p = camera_latest_.points_world_m[static_cast<std::size_t>(i)];
-    set_.points[static_cast<std::size_t>(set_.count++)] = ObstaclePoint{
-        control::Vec3(p[0], p[1], p[2]), camera_latest_.t_sample_ns,
-        camera_latest_.camera,  static_cast<std::uint8_t>(i), 0, ObstacleSource::kDepthCamera};
+    set_.points[static_cast<std::size_t>(set_.count++)] =
+        ObstaclePoint{control::Vec3(p[0], p[1], p[2]),
+                      camera_latest_.t_sample_ns,
+                      camera_latest_.camera,
+                      static_cast<std::uint8_t>(i),
+                      0,
+                      ObstacleSource::kDepthCamera};
     ++set_.camera_points;
   }
 }

@@ -121,8 +121,8 @@ void check_keys(const toml::table& t, std::initializer_list<const char*> allowed
 }
 
 PersonScript parse_person(const toml::table& t, const std::string& what) {
-  check_keys(t, {"name", "height_m", "yaw_rad", "waypoints", "start_xy_m", "velocity_mps",
-                 "start_s"},
+  check_keys(t,
+             {"name", "height_m", "yaw_rad", "waypoints", "start_xy_m", "velocity_mps", "start_s"},
              what);
   PersonScript p;
   p.name = what;
@@ -142,8 +142,9 @@ PersonScript parse_person(const toml::table& t, const std::string& what) {
   const toml::node* wps = t.get("waypoints");
   const toml::node* start = t.get("start_xy_m");
   if ((wps != nullptr) == (start != nullptr)) {
-    fail(t.source(), what + " needs either waypoints = [{ t_s = .., xy_m = [x, y] }, ..] or "
-                            "start_xy_m = [x, y] with velocity_mps = [vx, vy]");
+    fail(t.source(), what +
+                         " needs either waypoints = [{ t_s = .., xy_m = [x, y] }, ..] or "
+                         "start_xy_m = [x, y] with velocity_mps = [vx, vy]");
   }
   if (wps != nullptr) {
     const toml::array* arr = wps->as_array();

@@ -14,6 +14,7 @@
 #include "control/kinematics.hpp"
 #include "hal/memory_can_bus.hpp"
 #include "sim/emulated_main_computer.hpp"
+#include "sim/people.hpp"
 #include "sim/simulated_boards.hpp"
 
 namespace {
@@ -32,6 +33,7 @@ struct Pipeline {
   std::unique_ptr<firmware::SensingStage> sensing;
   std::unique_ptr<drivers::ir_board::IrBoardsRx> rx;
   sim::EmulatedMainComputer mc{sim::default_trajectory()};
+  sim::PeopleScript people;  ///< moves world.people when not empty
   std::uint64_t points = 0, own = 0, fixture = 0, readings = 0, nothing = 0;
   double worst_person_distance = 0.0;
 
@@ -68,6 +70,7 @@ struct Pipeline {
           q[a](j) = qq[j];
         qd[a].setZero();
       }
+      if (!people.people.empty()) people.world_at(k * 0.004, world);
       boards->step(t, q, world, *boards_bus);
       hal::CanFrame f;
       while (fw_bus->try_receive(f) == hal::IoResult::kOk)
@@ -119,6 +122,57 @@ TEST(SensingPipeline, GivenAPersonStandingInFrontThenPointsLieOnThePerson) {
   EXPECT_LE(p.worst_person_distance, 0.02);
   std::printf("person: %llu points, worst distance from the person's surface %.1f mm\n",
               static_cast<unsigned long long>(p.points), p.worst_person_distance * 1e3);
+}
+
+TEST(SensingPipeline, GivenAPersonWalkingTowardTheArmThenPointsLieOnTheirSurface) {
+  // A person walks from 1.5 m in front of the robot to 0.45 m within 5 s, then stands: the
+  // points follow them and stay within 2 cm of their (moving) surface.
+  Pipeline p;
+  sim::PersonScript walker;
+  walker.path = {{0.0, Eigen::Vector2d(1.5, 0.1)}, {5.0, Eigen::Vector2d(0.45, 0.1)}};
+  p.people.people.push_back(walker);
+  p.world.person_count = 0;
+  p.run(2000);
+  EXPECT_GT(p.points, 50u);
+  EXPECT_LE(p.worst_person_distance, 0.02);
+  std::printf("walking person: %llu points, worst distance from the surface %.1f mm\n",
+              static_cast<unsigned long long>(p.points), p.worst_person_distance * 1e3);
+}
+
+TEST(SensingPipeline, GivenAConeBeamThenAThinPoleOffTheAxisIsSeen) {
+  // A 2 cm pole 45 cm in front of a spot, 2 cm beside its axis: the single ray misses it, the
+  // 5-ray cone (half angle 4.3 degrees: 3.4 cm off axis at 45 cm) does not.
+  control::RobotModel model;
+  ASSERT_TRUE(control::load_robot_model_file(
+                  std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml", model)
+                  .ok());
+  std::array<control::JointVec, 2> q{};
+  q[0].setZero();
+  q[1].setZero();
+  std::array<std::array<Eigen::Isometry3d, control::kLinks>, 2> T{};
+  (void)control::compute_link_frames(model.arms[0], q[0], T[0]);
+  const auto& spot = model.arms[0].spots[0];
+  const Eigen::Isometry3d W = T[0][static_cast<std::size_t>(spot.link)] * spot.T_link_spot;
+  const sim::Vec3 centre = W.translation() + 0.45 * W.linear().col(2) + 0.034 * W.linear().col(0);
+  sim::WorldState world;
+  world.people[0].parts[0] =
+      sim::Capsule{centre - 0.3 * W.linear().col(1), centre + 0.3 * W.linear().col(1), 0.01};
+  world.people[0].part_count = 1;
+  world.person_count = 1;
+  hal::FakeClock clock{0};
+  hal::MemoryCanHub hub{"sensor", clock};
+  hal::MemoryCanBus* bus = hub.attach();
+  for (const bool cone : {false, true}) {
+    sim::SpotModelParams params;
+    params.cone = cone;
+    sim::SimulatedBoards boards(model, params, 5);
+    for (int k = 0; k < 30; ++k)
+      boards.step(k * 4'000'000LL, q, world, *bus);
+    EXPECT_EQ(boards.truth(0, 0).hit, cone ? 1 : 0) << (cone ? "cone" : "ray");
+    if (cone) {
+      EXPECT_NEAR(boards.truth(0, 0).true_m, 0.45, 0.02);
+    }
+  }
 }
 
 TEST(SensingPipeline, TheSensingStageAllocatesNothing) {

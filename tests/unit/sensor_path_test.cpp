@@ -68,8 +68,7 @@ TEST(SensorPath, GivenABoardFallsSilentThenItsArmIsAtMaxDangerThenHeld) {
   EXPECT_LE(ticks_to_hold, 250 + 10 + 1);
   const CycleRecord& rec = r->rig.cycle.last_record();
   EXPECT_NE(rec.faults & tcss::firmware::kFaultSensorLost, 0u);
-  EXPECT_EQ(rec.sensing.boards[kBoardOnLeftArm].state,
-            static_cast<std::uint8_t>(LinkState::kLost));
+  EXPECT_EQ(rec.sensing.boards[kBoardOnLeftArm].state, static_cast<std::uint8_t>(LinkState::kLost));
   // The board comes back: the hold stays latched (docs/safety.md), the arm stays flagged.
   for (int i = 0; i < 600; ++i)
     r->step();
