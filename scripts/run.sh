@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# make run: the firmware with its emulated peers (main computer, axes computer) as three
-# processes, on vcan0..vcan2 when those interfaces exist, else on the sim transport.
+# make run: the firmware with its emulated peers (main computer, axes computer, sensor boards)
+# as four processes, on vcan0..vcan2 when those interfaces exist, else on the sim transport.
 #   scripts/run.sh [--build DIR] [--duration S] [--run NAME] [--transport sim|socketcan]
 # Writes out/<run>/frames.log (candump format, all three buses), out/<run>/summary.json and the
 # peers' records, and prints the firmware's summary.
@@ -18,7 +18,7 @@ while [ $# -gt 0 ]; do
   esac
 done
 bin=$build/bin
-for b in tcss-firmware tcss-sim-controller tcss-sim-axes; do
+for b in tcss-firmware tcss-sim-controller tcss-sim-axes tcss-sim-boards; do
   [ -x "$bin/$b" ] || { echo "run.sh: $bin/$b missing; run make build" >&2; exit 1; }
 done
 if [ -z "$transport" ]; then
@@ -45,6 +45,9 @@ peer_s=$(awk -v d="$duration" 'BEGIN { print d + 1.5 }')
 "$bin/tcss-sim-axes" --transport "$transport" --iface vcan2 --duration-s "$peer_s" \
   --record "$out/axes.csv" >"$out/axes.out" 2>&1 &
 pids+=($!)
+"$bin/tcss-sim-boards" --transport "$transport" --iface vcan0 --axes-bus vcan2 \
+  --duration-s "$peer_s" >"$out/boards.out" 2>&1 &
+pids+=($!)
 set +e
 "$bin/tcss-firmware" --transport "$transport" --duration-s "$duration" --out "$out" --run-name "$run" \
   --ready-file "$out/.ready" &
@@ -61,6 +64,6 @@ rm -f "$out/.ready"
 for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
 wait "${pids[@]}" 2>/dev/null || true
 pids=()
-sed 's/^/  /' "$out/controller.out" "$out/axes.out"
+sed 's/^/  /' "$out/controller.out" "$out/axes.out" "$out/boards.out"
 echo "run: frames.log $(wc -l <"$out/frames.log" 2>/dev/null || echo 0) lines, summary $out/summary.json"
 exit $rc

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Integration: firmware + emulated main computer + emulated axes computer as three processes
-# on the sim transport. Every set point the controller sent must reach the axes computer
-# unmodified, in order, none lost (pass-through, eqs. 5.6-5.7).
+# Integration: firmware + emulated main computer + emulated axes computer + simulated sensor
+# boards as processes on the sim transport. Every set point the controller sent must reach the
+# axes computer unmodified, in order, none lost (pass-through, eqs. 5.6-5.7); the sensor bus
+# carries the boards' traffic, every board is heard and the empty cell gives no obstacle point.
 # Usage: integration_sim_test.sh SRC_DIR BUILD_DIR
 set -euo pipefail
 src=$1; build=$2; bin=$build/bin
@@ -13,8 +14,14 @@ sensor=it$$-s controller=it$$-c axes=it$$-a
 "$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 4.5 --record "$work/axes.csv" \
   > "$work/axes.out" 2>&1 &
 axes_pid=$!
+"$bin/tcss-sim-boards" --transport sim --iface $sensor --axes-bus $axes --duration-s 4.5 \
+  --cell "$src/config/cell/default.toml" --robot "$src/config/robot/yumi.toml" \
+  > "$work/boards.out" 2>&1 &
+boards_pid=$!
 "$bin/tcss-firmware" --transport sim --sensor-bus $sensor --controller-bus $controller \
-  --axes-bus $axes --duration-s 4 --stale-after-ms 500 --lost-after-ms 1000 --out "$work/fw" \
+  --axes-bus $axes --duration-s 4 --stale-after-ms 500 --lost-after-ms 1000 \
+  --board-stale-after-ms 500 --board-lost-after-ms 3000 --out "$work/fw" \
+  --robot "$src/config/robot/yumi.toml" --cell "$src/config/cell/default.toml" \
   --quiet --ready-file "$work/fw.ready" > "$work/fw.out" 2>&1 &
 fw_pid=$!
 for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
@@ -23,7 +30,8 @@ for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
   --record "$work/ctl.csv" > "$work/ctl.out" 2>&1
 wait $fw_pid || { echo "firmware failed"; cat "$work/fw.out"; exit 1; }
 wait $axes_pid || { echo "axes computer failed"; cat "$work/axes.out"; exit 1; }
-cat "$work/ctl.out" "$work/axes.out"
+wait $boards_pid || { echo "sensor boards failed"; cat "$work/boards.out"; exit 1; }
+cat "$work/ctl.out" "$work/axes.out" "$work/boards.out"
 /usr/bin/python3 - "$work" <<'PY'
 import csv, json, sys
 work = sys.argv[1]
@@ -56,11 +64,30 @@ for msg in can.CanutilsLogReader(f"{work}/fw/frames.log"):
 axes = summary["frames"]["axes"]
 assert per_id.get(0x100, 0) + per_id.get(0x101, 0) == ctl["rx"], (per_id, ctl)
 assert per_id.get(0x080, 0) + per_id.get(0x081, 0) == axes["tx"], (per_id, axes)
-assert per_id.get(0x090, 0) + per_id.get(0x091, 0) == axes["rx"], (per_id, axes)
+# The axes computer's reply to the last tick's set points may be logged after that tick.
+assert 0 <= per_id.get(0x090, 0) + per_id.get(0x091, 0) - axes["rx"] <= 2, (per_id, axes)
+sensor = summary["frames"]["sensor"]
+board_frames = sum(n for i, n in per_id.items() if 0x300 <= i < 0x380)
+# The boards run on past the firmware's last tick: the frames logged by the rx task after it
+# stay in the ring, unconsumed (a few at 40 ms status plus readings).
+assert 0 <= board_frames - sensor["rx"] <= 32 and sensor["unknown_id"] == 0, (board_frames, sensor)
+assert sensor["crc_errors"] == 0 and sensor["counter_errors"] == 0, sensor
+sensing = summary["sensing"]
+assert sensing["enabled"], sensing
+assert sensing["boards_configured"] == 4 and sensing["boards_heard"] == 4, sensing
+assert all(b["state"] == "operational" and b["errors"] == 0 for b in sensing["boards"]), sensing
+assert sensing["readings"] > 1000, sensing
+# The empty cell: every beam hits the bench, an arm or nothing, and the filter explains all.
+assert sensing["obstacle_points"] == 0, sensing
+# (controller_lost is expected: the controller stops before the firmware does.)
+assert all(f["fault"] != "sensor_lost" for f in summary["faults"]), summary["faults"]
+assert sensing["max_danger_ticks"] == [0, 0], sensing
 assert summary["log"]["frames_lost"] == 0, summary["log"]
 assert summary["log"]["frames_written"] == sum(per_id.values()), (summary["log"], per_id)
 print(f"integration: python-can read {sum(per_id.values())} frames of the firmware's log; "
       f"counts per ID match summary.json")
+print(f"integration: sensor bus {sensor['rx']} frames, {sensing['boards_heard']} boards heard, "
+      f"{sensing['readings']} readings, {sensing['obstacle_points']} obstacle points")
 print(f"integration: {len(sent)} set points sent, all forwarded unmodified and in order "
       f"({held} hold frames after the controller stopped)")
 PY

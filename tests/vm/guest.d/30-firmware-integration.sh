@@ -3,7 +3,9 @@
 # buses; a corrupt set-point frame is injected with cansend in the middle of the run. The
 # guest compares what the controller sent with what the axes computer received (set points
 # must arrive unmodified, in order, none lost) and sends the summary and the frame counts
-# per ID to the host (host.d/30-firmware-integration.sh checks them).
+# per ID to the host (host.d/30-firmware-integration.sh checks them). No sensor boards run in
+# the guest, so the firmware runs with --no-sensors (the sensor path is tested over the sim
+# transport in tests/scripts/integration_sim_test.sh).
 # timeout: 90
 B=/opt/tcss/bin
 rm -rf /tmp/it && mkdir -p /tmp/it
@@ -12,7 +14,7 @@ dump=$!
 $B/tcss-sim-axes --transport socketcan --iface vcan2 --duration-s 5 --priority 0 \
   --record /tmp/it/axes.csv >/tmp/it/axes.out 2>&1 &
 axes=$!
-$B/tcss-firmware --transport socketcan --duration-s 4.5 --priority 0 --no-mlock --quiet \
+$B/tcss-firmware --transport socketcan --duration-s 4.5 --priority 0 --no-mlock --quiet --no-sensors \
   --stale-after-ms 500 --lost-after-ms 1000 --run-name vcan-vm --out /tmp/it/fw \
   --ready-file /tmp/it/fw.ready >/tmp/it/fw.out 2>&1 &
 fw=$!
