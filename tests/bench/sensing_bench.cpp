@@ -3,6 +3,7 @@
 // and the work cell with libccd (known-obstacle filtering).
 #include <benchmark/benchmark.h>
 
+#include <memory>
 #include <vector>
 
 #include "control/kinematics.hpp"
@@ -76,6 +77,72 @@ void BM_SensingTick96Spots(benchmark::State& state) {
   state.counters["points"] = 96;
 }
 BENCHMARK(BM_SensingTick96Spots);
+
+}  // namespace
+
+#include "control/work_cell.hpp"
+#include "drivers/axes/axes_link.hpp"
+#include "firmware/sensor_path.hpp"
+
+namespace {
+
+// The firmware's sensing phase as the cycle runs it (firmware/sensor_path.hpp): N reading
+// frames (2 readings each, every beam at 40 cm in front of its spot) handed to the receiver,
+// then run(): link states, forward kinematics of both arms, reconstruction, filtering.
+void BM_SensorPathTick(benchmark::State& state) {
+  using namespace tcss;
+  firmware::SensingConfig cfg;
+  cfg.enabled = true;
+  (void)control::load_robot_model_file(std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml",
+                                       cfg.robot);
+  control::WorkCellConfig cell;
+  (void)control::load_work_cell_file(std::string(TCSS_SOURCE_DIR) + "/config/cell/default.toml",
+                                     cell);
+  cfg.cell = cell.cell;
+  auto path = std::make_unique<firmware::SensorPath>(cfg);
+  drivers::JointStreamRx fb(drivers::axes::kFeedbackLeftId, drivers::axes::kFeedbackRightId,
+                            drivers::axes::kFeedbackLeftDataId,
+                            drivers::axes::kFeedbackRightDataId);
+  for (int arm = 0; arm < 2; ++arm) {
+    drivers::JointSample s;
+    s.q_urad = {0, -500000, 0, 300000, 0, 400000, 0};
+    hal::CanFrame f;
+    (void)drivers::encode_joint_frame(
+        arm == 0 ? drivers::axes::kFeedbackLeftId : drivers::axes::kFeedbackRightId,
+        arm == 0 ? drivers::axes::kFeedbackLeftDataId : drivers::axes::kFeedbackRightDataId, s, f);
+    (void)fb.on_frame(f);
+  }
+  const int frames = static_cast<int>(state.range(0));
+  std::vector<hal::CanFrame> wire;
+  std::array<std::uint8_t, 4> counter{};
+  std::int64_t t = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    wire.clear();
+    for (int i = 0; i < frames; ++i) {
+      const int board = i % 4;
+      drivers::ir_board::ReadingFrame r;
+      r.board = static_cast<std::uint8_t>(board);
+      r.counter = counter[static_cast<std::size_t>(board)]++ & 15;
+      r.count = 2;
+      const int spots = board % 2 == 0 ? 16 : 8;
+      r.reading[0] = {static_cast<std::uint8_t>((2 * i) % spots), 400};
+      r.reading[1] = {static_cast<std::uint8_t>((2 * i + 1) % spots), 400};
+      hal::CanFrame f;
+      (void)drivers::ir_board::encode_reading(r, f);
+      f.t_rx_ns = t;
+      wire.push_back(f);
+    }
+    state.ResumeTiming();
+    for (const auto& f : wire)
+      (void)path->on_frame(f);
+    path->run(t, fb);
+    benchmark::DoNotOptimize(path->obstacles().count);
+    t += 4'000'000;
+  }
+  state.counters["readings"] = 2.0 * frames;
+}
+BENCHMARK(BM_SensorPathTick)->Arg(3)->Arg(24)->Arg(128);
 
 }  // namespace
 
