@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Integration: fault injection on the sensor bus. tcss-sim-boards silences board 2 (right arm)
+# from 1 s on; the firmware must flag the right arm at maximum danger, then raise sensor_lost
+# and hold the right arm, while the left arm's boards stay operational (docs/safety.md).
+# Usage: sensor_fault_sim_test.sh SRC_DIR BUILD_DIR
+set -euo pipefail
+src=$1; build=$2; bin=$build/bin
+work=$(mktemp -d); trap 'rm -rf "$work"; for b in s c a; do rm -f /dev/shm/tcss-bus-sf$$-$b; done' EXIT
+sensor=sf$$-s controller=sf$$-c axes=sf$$-a
+"$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 5 > "$work/axes.out" 2>&1 &
+axes_pid=$!
+"$bin/tcss-sim-boards" --transport sim --iface $sensor --axes-bus $axes --duration-s 5 \
+  --robot "$src/config/robot/yumi.toml" --cell "$src/config/cell/default.toml" \
+  --silent-board 2 --silent-from 1.0 --silent-to 10 > "$work/boards.out" 2>&1 &
+boards_pid=$!
+# Stream and board-stale thresholds widened: a stalled shared machine must not look like a
+# fault of the other boards; the lost timeout stays at its 1 s default.
+"$bin/tcss-firmware" --transport sim --sensor-bus $sensor --controller-bus $controller \
+  --axes-bus $axes --duration-s 4 --stale-after-ms 500 --lost-after-ms 1000 \
+  --board-stale-after-ms 400 --robot "$src/config/robot/yumi.toml" \
+  --cell "$src/config/cell/default.toml" --out "$work/fw" --quiet \
+  --ready-file "$work/fw.ready" > "$work/fw.out" 2>&1 &
+fw_pid=$!
+for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
+[ -e "$work/fw.ready" ] || { echo "the firmware did not become ready"; cat "$work/fw.out"; exit 1; }
+"$bin/tcss-sim-controller" --transport sim --iface $controller --duration-s 4 > "$work/ctl.out" 2>&1
+wait $fw_pid || { echo "firmware failed"; cat "$work/fw.out"; exit 1; }
+wait $axes_pid $boards_pid
+cat "$work/boards.out"
+/usr/bin/python3 - "$work" <<'PY'
+import json, sys
+s = json.load(open(f"{sys.argv[1]}/fw/summary.json"))
+sensing = s["sensing"]
+state = {b["board"]: b["state"] for b in sensing["boards"]}
+assert state[2] == "lost", state
+assert state[0] == "operational" and state[1] == "operational", state  # the left arm's boards
+assert any(f["fault"] == "sensor_lost" for f in s["faults"]), s["faults"]
+assert sensing["max_danger_ticks"][1] > 0, sensing
+assert s["hold_frames"] > 0, s["hold_frames"]
+print(f"sensor fault: board 2 lost, sensor_lost raised at {[f['t_s'] for f in s['faults'] if f['fault'] == 'sensor_lost'][0]:.2f} s, "
+      f"right arm at max danger for {sensing['max_danger_ticks'][1]} ticks, {s['hold_frames']} hold frames")
+PY
