@@ -62,9 +62,10 @@ const ObstacleSet& ControlCycle::obstacles() const noexcept {
   return sensing_ ? sensing_->obstacles() : kNone;
 }
 
-void ControlCycle::sense(std::int64_t t_due_ns) noexcept {
+void ControlCycle::sense(std::int64_t t_due_ns, const hal::Clock& clock) noexcept {
   if (!sensing_) return;
   sensing_->run(t_due_ns, axes_.feedback());
+  sensing_->stamp_publish(clock.now_ns());
   const ir::IrBoardsRx& b = sensing_->boards();
   BusCounters& c = record_.bus[kSensor];
   c.crc_errors = c.counter_errors = c.invalid = 0;
@@ -117,7 +118,7 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
   controller_.update(tick.t_due_ns);
   axes_.update(tick.t_due_ns);
   // 2b. sense
-  sense(tick.t_due_ns);
+  sense(tick.t_due_ns, clock);
   // 3. supervise
   drivers::JointStreamRx& sp = controller_.setpoints();
   SupervisorInputs in;

@@ -81,7 +81,7 @@ class ControlCycle {
   void drain_inputs(std::int64_t t_due_ns) noexcept;
   void dispatch(int bus, const hal::CanFrame& f) noexcept;
   bool send(int arm, const drivers::JointSample& s) noexcept;
-  void sense(std::int64_t t_due_ns) noexcept;
+  void sense(std::int64_t t_due_ns, const hal::Clock& clock) noexcept;
 
   CycleConfig cfg_;
   std::array<RxRing*, kBuses> rx_;

@@ -48,6 +48,8 @@ class SensorPath {
   /// adds the camera's newest skeleton and forgets the tick's readings.
   void run(std::int64_t t_due_ns, const drivers::JointStreamRx& feedback) noexcept;
 
+  /// @rt_safe Records when the set was handed to the control stage.
+  void stamp_publish(std::int64_t t_ns) noexcept { set_.t_publish_ns = t_ns; }
   /// The tick's obstacle set (valid after run()).
   [[nodiscard]] const ObstacleSet& obstacles() const noexcept { return set_; }
   /// The arms' kinematics at the measured pose used for the set (valid when have_pose()).

@@ -150,6 +150,8 @@ TEST(SensorPath, DepthCameraSkeletonPointsReachTheObstacleSet) {
   r->step();
   const auto& set = r->rig.cycle.obstacles();
   ASSERT_EQ(set.camera_points, 3u);
+  EXPECT_EQ(set.t_tick_ns, r->rig.cycle.last_record().t_due_ns);
+  EXPECT_GE(set.t_publish_ns, r->rig.cycle.last_record().t_wake_ns);
   int found = 0;
   for (int k = 0; k < set.count; ++k) {
     if (set.points[k].source != ObstacleSource::kDepthCamera) continue;

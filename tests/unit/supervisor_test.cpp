@@ -122,3 +122,65 @@ TEST(Supervisor, LateWakeupsKeepLogicalTimeAndForwardEverySetpoint) {
 }
 
 }  // namespace
+
+namespace {
+
+using tcss::drivers::LinkState;
+using tcss::firmware::Reaction;
+using tcss::firmware::SafetySupervisor;
+using tcss::firmware::SupervisorInputs;
+
+SupervisorInputs healthy() {
+  SupervisorInputs in;
+  for (int arm = 0; arm < 2; ++arm) {
+    in.controller[arm] = LinkState::kOperational;
+    in.axes[arm] = LinkState::kOperational;
+    in.have_setpoint[arm] = true;
+    in.sensors[arm] = LinkState::kOperational;
+  }
+  return in;
+}
+
+TEST(Supervisor, GivenAStaleSensorBoardThenOnlyItsArmIsAtMaxDanger) {
+  SafetySupervisor sv;
+  SupervisorInputs in = healthy();
+  in.sensors[1] = LinkState::kStale;
+  const auto out = sv.update(in);
+  EXPECT_FALSE(out.force_max_danger[0]);
+  EXPECT_TRUE(out.force_max_danger[1]);
+  EXPECT_EQ(out.reaction[0], Reaction::kPassThrough);
+  EXPECT_EQ(out.reaction[1], Reaction::kPassThrough);  // skill suspension, not a stop
+  EXPECT_EQ(out.faults, 0u);
+  in.sensors[1] = LinkState::kOperational;
+  EXPECT_FALSE(sv.update(in).force_max_danger[1]);
+}
+
+TEST(Supervisor, GivenALostSensorBoardThenItsArmIsHeldLatched) {
+  SafetySupervisor sv;
+  SupervisorInputs in = healthy();
+  sv.set_tick(42);
+  in.sensors[0] = LinkState::kLost;
+  auto out = sv.update(in);
+  EXPECT_EQ(out.new_faults, tcss::firmware::kFaultSensorLost);
+  EXPECT_EQ(sv.raised_at(4), 42u);
+  EXPECT_EQ(out.reaction[0], Reaction::kHold);
+  EXPECT_EQ(out.reaction[1], Reaction::kPassThrough);
+  EXPECT_TRUE(out.force_max_danger[0]);
+  // Even if the input said operational again, the hold stays.
+  in.sensors[0] = LinkState::kOperational;
+  out = sv.update(in);
+  EXPECT_EQ(out.reaction[0], Reaction::kHold);
+  EXPECT_EQ(out.new_faults, 0u);
+  EXPECT_NE(out.faults & tcss::firmware::kFaultSensorLost, 0u);
+}
+
+TEST(Supervisor, GivenNoSensorBoardsToWatchThenNoSensorReaction) {
+  SafetySupervisor sv;
+  SupervisorInputs in = healthy();
+  in.sensors = {};  // wait_first_frame: sensing not wired or not yet started
+  const auto out = sv.update(in);
+  EXPECT_FALSE(out.force_max_danger[0] || out.force_max_danger[1]);
+  EXPECT_EQ(out.reaction[0], Reaction::kPassThrough);
+}
+
+}  // namespace
