@@ -13,6 +13,14 @@ foreach(main_src IN ITEMS main_firmware.cpp)
   endif()
 endforeach()
 
+# Bench replay of candump logs (docs/replay.md).
+add_executable(tcss-replay main_replay.cpp)
+target_link_libraries(tcss-replay PRIVATE tcss_firmware)
+
+# One tcss segment of the jitter report (make jitter, docs/timing.md).
+add_executable(tcss-jitter main_jitter.cpp)
+target_link_libraries(tcss-jitter PRIVATE tcss_firmware nlohmann_json::nlohmann_json)
+
 # Offline command-line tool (JSON in, JSON out): one file per command in tools/tcss_tool/,
 # each registering itself with the dispatcher (tool_registry.hpp). Init-time code only.
 file(GLOB TCSS_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/tcss_tool/*.cpp)

@@ -1,5 +1,7 @@
 #include "firmware/control_cycle.hpp"
 
+#include "firmware/phase_timer.hpp"
+
 namespace tcss::firmware {
 
 using drivers::CodecStatus;
@@ -85,12 +87,15 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
   record_.setpoints_forwarded = 0;
   record_.hold_frames = 0;
   tx_failed_this_tick_ = false;
+  PhaseTimer phase(clock, cfg_.phase_cpu_time, record_.phases);  // per-phase telemetry
 
   // 1. inputs
   drain_inputs(tick.t_due_ns);
+  phase.mark(kPhaseInputs);
   // 2. links
   controller_.update(tick.t_due_ns);
   axes_.update(tick.t_due_ns);
+  phase.mark(kPhaseLinks);
   // 3. supervise
   drivers::JointStreamRx& sp = controller_.setpoints();
   SupervisorInputs in;
@@ -101,6 +106,7 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
   }
   supervisor_.set_tick(tick.index);
   SupervisorOutput sv = supervisor_.update(in);
+  phase.mark(kPhaseSupervise);
   // 4.–5. set points and outputs
   for (int arm = 0; arm < 2; ++arm) {
     if (sv.reaction[arm] == Reaction::kPassThrough) {
@@ -124,6 +130,7 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
     in.tx_failed = true;
     sv = supervisor_.update(in);
   }
+  phase.mark(kPhaseSetpoints);
   // 6. telemetry
   const auto& ctr = sp.counters();
   const auto& fb = axes_.feedback().counters();
@@ -146,6 +153,7 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
   record_.exec_ns = t_end - tick.t_wake_ns;
   record_.deadline_miss = t_end > tick.t_due_ns + cfg_.period_ns;
   record_.t_publish_ns = t_end;
+  phase.mark(kPhaseTelemetry);
   (void)telemetry_.try_push(record_);  // a full ring counts a drop (telemetry_drops())
 }
 

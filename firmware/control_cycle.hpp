@@ -37,6 +37,9 @@ struct CycleConfig {
   std::int64_t period_ns = 4'000'000;
   drivers::StreamTimeouts controller_timeouts{};
   drivers::StreamTimeouts axes_timeouts{};
+  /// Per-phase timing: also measure the thread CPU time of each phase (a system call per
+  /// phase, so off by default; wall time per phase is always recorded).
+  bool phase_cpu_time = false;
 };
 
 class ControlCycle {

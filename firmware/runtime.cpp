@@ -43,7 +43,9 @@ void name_thread(const char* name) {
 constexpr int kController = static_cast<int>(drivers::BusId::kController);
 constexpr int kAxes = static_cast<int>(drivers::BusId::kAxes);
 
-hal::CanBusOptions rx_options(int bus) {
+}  // namespace
+
+hal::CanBusOptions bus_rx_options(int bus) {
   hal::CanBusOptions o;
   o.fd = true;
   o.error_frames = true;
@@ -57,6 +59,8 @@ hal::CanBusOptions rx_options(int bus) {
   }
   return o;
 }
+
+namespace {
 
 /// The rx task of one bus: waits for frames, hands each to the frame log and the ring.
 /// Never waits on the control task: a full ring drops and counts.
@@ -94,7 +98,7 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
   // axes bus (owned by the control task), so no bus object is shared between threads.
   std::array<std::unique_ptr<hal::CanBus>, kBuses> rx_bus;
   for (int b = 0; b < kBuses; ++b) {
-    rx_bus[b] = hal::open_can_bus(cfg.transport, cfg.bus_names[b], rx_options(b), error);
+    rx_bus[b] = hal::open_can_bus(cfg.transport, cfg.bus_names[b], bus_rx_options(b), error);
     if (!rx_bus[b]) {
       error = "cannot open " + std::string(to_string(cfg.transport)) + " bus '" + cfg.bus_names[b] +
               "': " + error;
@@ -147,8 +151,10 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
     std::int64_t next = clk.now_ns();
     while (true) {
       const bool stopping = telemetry_stop.load(std::memory_order_acquire);
-      while (telemetry->try_pop(r))
+      while (telemetry->try_pop(r)) {
         stats->add(r);
+        if (cfg.record_sink != nullptr) cfg.record_sink->on_record(r);
+      }
       if (stopping) break;
       next += kTaskTable[4].period_us * hal::kNsPerUs;
       clk.sleep_until_ns(next);

@@ -28,6 +28,17 @@ inline constexpr TaskSpec kTaskTable[] = {
     {"control", 4'000, 1'000, 80}, {"telemetry", 20'000, 0, 0},
 };
 
+/// Receives every CycleRecord the telemetry task drains (off the cycle path, telemetry thread
+/// only; it may allocate). Used by measurement harnesses that need per-tick data.
+class CycleRecordSink {
+ public:
+  virtual ~CycleRecordSink() = default;
+  virtual void on_record(const CycleRecord& r) = 0;
+};
+
+/// The receive options (filters) of bus `bus`'s rx handle: what the firmware takes from it.
+[[nodiscard]] hal::CanBusOptions bus_rx_options(int bus);
+
 struct RuntimeConfig {
   hal::Transport transport = hal::Transport::kSim;
   std::array<std::string, kBuses> bus_names{"vcan0", "vcan1", "vcan2"};
@@ -39,6 +50,7 @@ struct RuntimeConfig {
   CycleConfig cycle{};
   bool quiet = false;
   std::string ready_file;  ///< created once the buses are open and the tasks run ("" = none)
+  CycleRecordSink* record_sink = nullptr;  ///< per-tick records, telemetry thread (optional)
 };
 
 struct RuntimeResult {

@@ -45,6 +45,29 @@ struct BusCounters {
   std::uint64_t invalid = 0;     ///< bad length, out-of-range values, reserved bits
 };
 
+/// The phases of the tick in their fixed order (docs/architecture.md), for per-phase timing.
+/// Phase 4 includes sending (set points are sent as they are made).
+enum TickPhase : int {
+  kPhaseInputs,
+  kPhaseLinks,
+  kPhaseSupervise,
+  kPhaseSetpoints,
+  kPhaseTelemetry
+};
+inline constexpr int kTickPhases = 5;
+[[nodiscard]] constexpr const char* tick_phase_name(int p) noexcept {
+  constexpr const char* kNames[kTickPhases] = {"inputs", "links", "supervise", "setpoints",
+                                               "telemetry"};
+  return p >= 0 && p < kTickPhases ? kNames[p] : "unknown";
+}
+
+/// Time spent in each phase of one tick: wall time on the cycle's clock (0 on a fake clock)
+/// and, when CycleConfig::phase_cpu_time is set, the control thread's CPU time (else 0).
+struct PhaseTimes {
+  std::array<std::int32_t, kTickPhases> wall_ns{};
+  std::array<std::int32_t, kTickPhases> cpu_ns{};
+};
+
 struct CycleRecord {
   std::uint64_t tick = 0;
   std::int64_t t_due_ns = 0;
@@ -62,6 +85,7 @@ struct CycleRecord {
   std::uint16_t setpoints_forwarded = 0;  ///< this tick
   std::uint16_t hold_frames = 0;          ///< this tick
   std::array<BusCounters, kBuses> bus{};  ///< cumulative
+  PhaseTimes phases{};                    ///< this tick
 };
 
 /// Ring between the control task (producer) and the telemetry task (consumer).

@@ -24,6 +24,12 @@ std::int64_t realtime_now_ns() noexcept {
   return to_ns(ts);
 }
 
+std::int64_t thread_cpu_now_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return to_ns(ts);
+}
+
 std::int64_t MonotonicClock::now_ns() const noexcept {
   return monotonic_now_ns();
 }

@@ -30,6 +30,9 @@ class MonotonicClock final : public Clock {
 
 /// @rt_safe CLOCK_MONOTONIC now, without a Clock object.
 [[nodiscard]] std::int64_t monotonic_now_ns() noexcept;
+/// @rt_safe CPU time the calling thread has used (CLOCK_THREAD_CPUTIME_ID; a system call of
+/// about 0.2–0.5 µs, not a vDSO read): for per-phase timing of the cycle when enabled.
+[[nodiscard]] std::int64_t thread_cpu_now_ns() noexcept;
 /// @rt_safe CLOCK_REALTIME now (for log time stamps only; never for control).
 [[nodiscard]] std::int64_t realtime_now_ns() noexcept;
 

@@ -39,5 +39,6 @@ file(GLOB TCSS_TEST_TOOLS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.
 foreach(src IN LISTS TCSS_TEST_TOOLS)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
   target_link_libraries(${name} PRIVATE ${TCSS_TEST_LIBS})
 endforeach()

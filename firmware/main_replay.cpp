@@ -1,0 +1,192 @@
+// tcss-replay: bench replay of a candump log. See `tcss-replay --help` and docs/replay.md.
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include "firmware/replay.hpp"
+
+namespace {
+
+constexpr const char* kUsage = R"(usage: tcss-replay [options] LOG
+
+Replays a candump log (candump -L / -l, tcss's frames.log, python-can) of the sensor,
+controller and axes buses to the firmware and compares what the firmware sends with the
+outputs recorded in the log (docs/replay.md).
+
+  lockstep (default)  the firmware's cycle runs in this process in virtual time, tick by
+                      tick from the first frame, as fast as the machine goes
+  --realtime          the log's input frames go out on the buses at their recorded times to
+                      a tcss-firmware that is already running; its outputs are captured
+
+options:
+  --map IFACE=BUS     the log's interface IFACE is bus BUS (sensor, controller, axes);
+                      repeatable; given maps replace the default
+                      vcan0=sensor vcan1=controller vcan2=axes
+  --period-ms MS      tick period (default 4)
+  --stale-after-ms MS stream stale after this age (default 6, as tcss-firmware)
+  --lost-after-ms MS  stream lost after this age (default 14, as tcss-firmware)
+  --tick-phase P      first-frame (default: tick 0 due at the first frame), first-output
+                      (the grid through the first recorded output: the recording firmware's
+                      own tick times), or a number of microseconds after the first frame
+  --lenient           skip bad lines, unknown IDs and unmapped interfaces, and count them
+  --per-interface-order  timestamps need only be non-decreasing per interface
+  --json PATH         write the summary as JSON
+  --outputs PATH      write the produced output frames as a candump log (lockstep)
+  --max-diffs N       differences listed in the summary (default 20; all are counted)
+  --quiet             no text summary on stdout
+realtime options:
+  --transport T       socketcan | sim | auto (default auto: socketcan when the controller
+                      interface exists, else sim)
+  --sensor-bus NAME   sensor bus to send on (default vcan0)
+  --controller-bus NAME  controller bus (default vcan1)
+  --axes-bus NAME     axes bus (default vcan2)
+  --priority N        SCHED_FIFO priority of the sender (default 70; 0 = normal)
+  --settle-ms MS      keep capturing outputs this long after the last frame (default 200)
+  --no-mlock          do not lock memory
+  -h, --help          this text
+
+exit status: 0 outputs identical, 1 outputs differ, 2 bad input (bad log line with
+file:line, bad option, unreadable file), 3 a bus could not be opened (realtime)
+)";
+
+[[noreturn]] void usage_error(const std::string& msg) {
+  std::fprintf(stderr, "tcss-replay: %s\n(see tcss-replay --help)\n", msg.c_str());
+  std::exit(tcss::firmware::kReplayBadInput);
+}
+
+double parse_number(const std::string& opt, const char* v) {
+  char* end = nullptr;
+  const double d = std::strtod(v, &end);
+  if (end == v || *end != '\0') usage_error(opt + " needs a number, not '" + v + "'");
+  return d;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace tcss;
+  firmware::ReplayOptions opt;
+  firmware::ReplayRealtimeOptions rt;
+  bool realtime = false;
+  bool quiet = false;
+  bool user_map = false;
+  std::string json_path;
+  std::string log_path;
+  std::string transport = "auto";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) usage_error(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else if (a == "--map") {
+      std::string iface;
+      int bus = 0;
+      std::string err;
+      if (!firmware::parse_replay_map(value(), iface, bus, err)) usage_error(err);
+      if (!user_map) opt.map.clear();
+      user_map = true;
+      for (const auto& [name, b] : opt.map) {
+        if (name == iface) usage_error("the interface '" + iface + "' is mapped twice");
+      }
+      opt.map.emplace_back(iface, bus);
+    } else if (a == "--period-ms") {
+      const double ms = parse_number(a, value());
+      if (ms <= 0) usage_error("--period-ms must be positive");
+      opt.cycle.period_ns = static_cast<std::int64_t>(ms * 1e6);
+    } else if (a == "--stale-after-ms" || a == "--lost-after-ms") {
+      const double ms = parse_number(a, value());
+      if (ms <= 0) usage_error(a + " must be positive");
+      const auto ns = static_cast<std::int64_t>(ms * 1e6);
+      auto& c = opt.cycle.controller_timeouts;
+      auto& x = opt.cycle.axes_timeouts;
+      if (a == "--stale-after-ms") {
+        c.stale_after_ns = x.stale_after_ns = ns;
+      } else {
+        c.lost_after_ns = x.lost_after_ns = ns;
+      }
+    } else if (a == "--tick-phase") {
+      const std::string p = value();
+      if (p == "first-frame") {
+        opt.phase = firmware::ReplayPhase::kFirstFrame;
+      } else if (p == "first-output") {
+        opt.phase = firmware::ReplayPhase::kFirstOutput;
+      } else {
+        opt.phase = firmware::ReplayPhase::kOffset;
+        opt.phase_offset_ns = static_cast<std::int64_t>(parse_number(a, p.c_str()) * 1e3);
+        if (opt.phase_offset_ns < 0) usage_error("--tick-phase offset must not be negative");
+      }
+    } else if (a == "--lenient") {
+      opt.lenient = true;
+    } else if (a == "--per-interface-order") {
+      opt.time_order = hal::TimeOrder::kPerInterface;
+    } else if (a == "--json") {
+      json_path = value();
+    } else if (a == "--outputs") {
+      opt.outputs_path = value();
+    } else if (a == "--max-diffs") {
+      opt.max_diffs = static_cast<std::size_t>(parse_number(a, value()));
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (a == "--realtime") {
+      realtime = true;
+    } else if (a == "--transport") {
+      transport = value();
+    } else if (a == "--sensor-bus") {
+      rt.bus_names[0] = value();
+    } else if (a == "--controller-bus") {
+      rt.bus_names[1] = value();
+    } else if (a == "--axes-bus") {
+      rt.bus_names[2] = value();
+    } else if (a == "--priority") {
+      rt.priority = static_cast<int>(parse_number(a, value()));
+      if (rt.priority < 0 || rt.priority > 99) usage_error("--priority must be 0..99");
+    } else if (a == "--settle-ms") {
+      rt.settle_ns = static_cast<std::int64_t>(parse_number(a, value()) * 1e6);
+      if (rt.settle_ns < 0) usage_error("--settle-ms must not be negative");
+    } else if (a == "--no-mlock") {
+      rt.lock_memory = false;
+    } else if (!a.empty() && a[0] == '-' && a != "-") {
+      usage_error("unknown option '" + a + "'");
+    } else if (log_path.empty()) {
+      log_path = a;
+    } else {
+      usage_error("one log at a time ('" + log_path + "' and '" + a + "')");
+    }
+  }
+  if (log_path.empty()) usage_error("no log given");
+  if (opt.cycle.controller_timeouts.lost_after_ns < opt.cycle.controller_timeouts.stale_after_ns) {
+    usage_error("--lost-after-ms must not be shorter than --stale-after-ms");
+  }
+  if (transport == "auto") {
+    rt.transport =
+        hal::interface_exists(rt.bus_names[1]) ? hal::Transport::kSocketCan : hal::Transport::kSim;
+  } else if (!hal::parse_transport(transport, rt.transport)) {
+    usage_error("--transport must be socketcan, sim or auto, not '" + transport + "'");
+  }
+  if (realtime && !opt.outputs_path.empty()) usage_error("--outputs is for lockstep replays");
+
+  firmware::ReplayReport report;
+  std::string error;
+  const int rc = realtime ? firmware::replay_realtime(log_path, opt, rt, report, error)
+                          : firmware::replay_lockstep(log_path, opt, report, error);
+  if (rc == firmware::kReplayBadInput || rc == firmware::kReplayFailed) {
+    std::fprintf(stderr, "tcss-replay: %s\n", error.c_str());
+  }
+  if (rc == firmware::kReplayFailed) return rc;
+  // A summary also for bad input: the lines read up to the error.
+  if (!json_path.empty()) {
+    std::ofstream out(json_path);
+    out << firmware::replay_json(report);
+    if (!out) {
+      std::fprintf(stderr, "tcss-replay: cannot write %s\n", json_path.c_str());
+      return firmware::kReplayBadInput;
+    }
+  }
+  if (!quiet) std::fputs(firmware::replay_text(report).c_str(), stdout);
+  return rc;
+}

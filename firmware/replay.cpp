@@ -1,0 +1,982 @@
+// Bench replay: lockstep and real-time; see replay.hpp and docs/replay.md.
+#include "firmware/replay.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "drivers/axes/axes_link.hpp"
+#include "drivers/controller/controller_link.hpp"
+#include "drivers/ir_board/ir_board.hpp"
+#include "drivers/joint_stream/joint_frame.hpp"
+#include "firmware/runtime.hpp"
+#include "hal/clock.hpp"
+#include "hal/memory_can_bus.hpp"
+#include "hal/periodic_timer.hpp"
+#include "hal/rt_setup.hpp"
+
+namespace tcss::firmware {
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// The wire as the drivers declare it: which IDs live on which bus, who sends them, and their
+// signal layout (for naming the field that differs).
+
+struct KnownFrame {
+  int bus;
+  std::uint32_t id;
+  bool sent_by_tcss;
+  const drivers::SignalSpec* signals;
+  std::size_t signal_count;
+};
+
+std::vector<KnownFrame> make_known_frames() {
+  using drivers::kJointFrameSignals;
+  std::vector<KnownFrame> v;
+  const auto add_table = [&](const auto& table) {
+    for (const drivers::FrameSpec& f : table) {
+      v.push_back({static_cast<int>(f.bus), f.id, std::strcmp(f.sender, "TCSS") == 0,
+                   kJointFrameSignals, std::size(kJointFrameSignals)});
+    }
+  };
+  add_table(drivers::controller::kFrames);
+  add_table(drivers::axes::kFrames);
+  // The sensor boards: the table lists boards 0 and 1; every board b uses ID + b.
+  namespace ir = drivers::ir_board;
+  for (int b = 0; b < ir::kMaxBoards; ++b) {
+    v.push_back({0, ir::kReadingBaseId + static_cast<std::uint32_t>(b), false, ir::kReadingSignals,
+                 std::size(ir::kReadingSignals)});
+    v.push_back({0, ir::kStatusBaseId + static_cast<std::uint32_t>(b), false, ir::kStatusSignals,
+                 std::size(ir::kStatusSignals)});
+  }
+  return v;
+}
+
+const std::vector<KnownFrame>& known_frames() {
+  static const std::vector<KnownFrame> k = make_known_frames();
+  return k;
+}
+
+const KnownFrame* find_known(int bus, const hal::CanFrame& f) {
+  if (f.is_extended() || f.is_error() || (f.flags & hal::kFlagRtr) != 0) return nullptr;
+  for (const KnownFrame& k : known_frames()) {
+    if (k.bus == bus && k.id == f.id) return &k;
+  }
+  return nullptr;
+}
+
+const std::array<hal::CanBusOptions, kBuses>& rx_filters() {
+  static const std::array<hal::CanBusOptions, kBuses> o = {bus_rx_options(0), bus_rx_options(1),
+                                                           bus_rx_options(2)};
+  return o;
+}
+
+std::int64_t signal_value(const hal::CanFrame& f, const drivers::SignalSpec& s) {
+  std::uint64_t v = 0;
+  for (int i = 0; i < s.bits; ++i) {
+    const int bit = s.start_bit + i;
+    const int byte = bit / 8;
+    if (byte >= f.len) break;
+    if ((f.data[static_cast<std::size_t>(byte)] >> (bit % 8)) & 1u) v |= std::uint64_t{1} << i;
+  }
+  if (s.is_signed && s.bits < 64 && ((v >> (s.bits - 1)) & 1u) != 0) {
+    v |= ~std::uint64_t{0} << s.bits;
+  }
+  return static_cast<std::int64_t>(v);
+}
+
+bool is_check_field(const char* name) {
+  return std::strcmp(name, "CRC") == 0 || std::strcmp(name, "Counter") == 0;
+}
+
+/// Names the first difference between a recorded and a produced frame of the same ID.
+void describe_difference(int bus, const hal::CanFrame& rec, const hal::CanFrame& prod,
+                         ReplayDiff& d) {
+  const std::size_t n = std::min(rec.len, prod.len);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (rec.data[k] != prod.data[k]) {
+      d.byte = static_cast<int>(k);
+      break;
+    }
+  }
+  constexpr std::uint8_t kMask = static_cast<std::uint8_t>(~hal::kFlagEcho);
+  if ((rec.flags & kMask) != (prod.flags & kMask)) {
+    d.field = "flags";
+    d.recorded = rec.flags & kMask;
+    d.produced = prod.flags & kMask;
+    return;
+  }
+  if (rec.len != prod.len) {
+    d.field = "len";
+    d.recorded = rec.len;
+    d.produced = prod.len;
+    return;
+  }
+  if (const KnownFrame* k = find_known(bus, rec); k != nullptr) {
+    // Payload signals first: the CRC and the counter follow from them.
+    for (int pass = 0; pass < 2; ++pass) {
+      for (std::size_t i = 0; i < k->signal_count; ++i) {
+        const drivers::SignalSpec& s = k->signals[i];
+        if (is_check_field(s.name) != (pass == 1)) continue;
+        const std::int64_t a = signal_value(rec, s);
+        const std::int64_t b = signal_value(prod, s);
+        if (a != b) {
+          d.field = s.name;
+          d.recorded = a;
+          d.produced = b;
+          return;
+        }
+      }
+    }
+  }
+  if (d.byte >= 0) {
+    d.field = "byte " + std::to_string(d.byte);
+    d.recorded = rec.data[static_cast<std::size_t>(d.byte)];
+    d.produced = prod.data[static_cast<std::size_t>(d.byte)];
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Comparison of recorded and produced outputs, grouped by tick and paired per ID in order.
+
+struct OutFrame {
+  std::int64_t tick = 0;
+  int bus = 0;
+  hal::CanFrame frame{};
+  std::int64_t t_ns = 0;
+  std::uint64_t line = 0;
+};
+
+class Comparator {
+ public:
+  Comparator(ReplayReport& r, std::size_t max_diffs) : r_(r), max_diffs_(max_diffs) {}
+
+  void recorded(const OutFrame& o) { rec_.push_back(o); }
+  void produced(const OutFrame& o) { prod_.push_back(o); }
+
+  /// Compares every tick <= upto that is buffered.
+  void flush(std::int64_t upto) {
+    take(rec_, upto, rec_now_);
+    take(prod_, upto, prod_now_);
+    std::size_t i = 0;
+    std::size_t j = 0;
+    while (i < rec_now_.size() || j < prod_now_.size()) {
+      const std::int64_t ti = i < rec_now_.size() ? rec_now_[i].tick : INT64_MAX;
+      const std::int64_t tj = j < prod_now_.size() ? prod_now_[j].tick : INT64_MAX;
+      const std::int64_t t = std::min(ti, tj);
+      std::size_t ie = i;
+      while (ie < rec_now_.size() && rec_now_[ie].tick == t)
+        ++ie;
+      std::size_t je = j;
+      while (je < prod_now_.size() && prod_now_[je].tick == t)
+        ++je;
+      compare_group(i, ie, j, je);
+      i = ie;
+      j = je;
+    }
+  }
+
+ private:
+  static void take(std::vector<OutFrame>& from, std::int64_t upto, std::vector<OutFrame>& to) {
+    to.clear();
+    std::size_t keep = 0;
+    for (std::size_t k = 0; k < from.size(); ++k) {
+      if (from[k].tick <= upto) {
+        to.push_back(from[k]);
+      } else {
+        from[keep++] = from[k];
+      }
+    }
+    from.resize(keep);
+    std::stable_sort(to.begin(), to.end(),
+                     [](const OutFrame& a, const OutFrame& b) { return a.tick < b.tick; });
+  }
+
+  void compare_group(std::size_t i0, std::size_t i1, std::size_t j0, std::size_t j1) {
+    used_.assign(j1 - j0, false);
+    for (std::size_t i = i0; i < i1; ++i) {
+      const OutFrame& rec = rec_now_[i];
+      std::uint32_t index = 0;
+      for (std::size_t k = i0; k < i; ++k) {
+        if (rec_now_[k].bus == rec.bus && rec_now_[k].frame.id == rec.frame.id) ++index;
+      }
+      std::size_t match = j1;
+      for (std::size_t j = j0; j < j1; ++j) {
+        if (!used_[j - j0] && prod_now_[j].bus == rec.bus &&
+            prod_now_[j].frame.id == rec.frame.id) {
+          match = j;
+          break;
+        }
+      }
+      ReplayCounts& bc = r_.per_bus[static_cast<std::size_t>(rec.bus)];
+      if (match == j1) {
+        ++r_.total.missing;
+        ++bc.missing;
+        ReplayDiff d = base(ReplayDiff::Kind::kMissing, rec, index);
+        d.t_recorded_ns = rec.t_ns;
+        d.line = rec.line;
+        keep(std::move(d));
+        continue;
+      }
+      used_[match - j0] = true;
+      const OutFrame& prod = prod_now_[match];
+      if (rec.frame.same_content(prod.frame)) {
+        ++r_.total.identical;
+        ++bc.identical;
+        continue;
+      }
+      ++r_.total.differing;
+      ++bc.differing;
+      if (r_.diffs.size() < max_diffs_) {
+        ReplayDiff d = base(ReplayDiff::Kind::kDiffers, rec, index);
+        d.t_recorded_ns = rec.t_ns;
+        d.t_produced_ns = prod.t_ns;
+        d.line = rec.line;
+        describe_difference(rec.bus, rec.frame, prod.frame, d);
+        keep(std::move(d));
+      }
+    }
+    for (std::size_t j = j0; j < j1; ++j) {
+      if (used_[j - j0]) continue;
+      const OutFrame& prod = prod_now_[j];
+      ++r_.total.extra;
+      ++r_.per_bus[static_cast<std::size_t>(prod.bus)].extra;
+      std::uint32_t index = 0;
+      for (std::size_t k = j0; k < j; ++k) {
+        if (prod_now_[k].bus == prod.bus && prod_now_[k].frame.id == prod.frame.id) ++index;
+      }
+      ReplayDiff d = base(ReplayDiff::Kind::kExtra, prod, index);
+      d.t_produced_ns = prod.t_ns;
+      keep(std::move(d));
+    }
+  }
+
+  static ReplayDiff base(ReplayDiff::Kind kind, const OutFrame& o, std::uint32_t index) {
+    ReplayDiff d;
+    d.kind = kind;
+    d.tick = o.tick;
+    d.bus = o.bus;
+    d.id = o.frame.id;
+    d.index = index;
+    return d;
+  }
+  void keep(ReplayDiff&& d) {
+    if (r_.diffs.size() < max_diffs_) r_.diffs.push_back(std::move(d));
+  }
+
+  ReplayReport& r_;
+  std::size_t max_diffs_;
+  std::vector<OutFrame> rec_, prod_, rec_now_, prod_now_;
+  std::vector<bool> used_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Reading the log: mapping interfaces to buses, classifying, strict / lenient rejection.
+
+struct Rec {
+  std::int64_t t_ns = 0;
+  int bus = 0;
+  FrameRole role = FrameRole::kInput;
+  hal::CanFrame frame{};
+  std::uint64_t line = 0;
+};
+
+class LogSource {
+ public:
+  LogSource(hal::CandumpReader& reader, const ReplayOptions& opt, ReplayReport& rep)
+      : reader_(reader), opt_(opt), rep_(rep) {}
+
+  /// Next usable frame. False at the end or on an error (failed() then).
+  bool next(Rec& out) {
+    hal::CandumpRecord r;
+    for (;;) {
+      const hal::ReadResult res = reader_.next(r);
+      if (res == hal::ReadResult::kError) {
+        error_ = reader_.error();
+        failed_ = true;
+        return false;
+      }
+      if (res == hal::ReadResult::kEnd) return false;
+      int bus = -1;
+      for (const auto& [name, b] : opt_.map) {
+        if (r.iface == name) {
+          bus = b;
+          break;
+        }
+      }
+      if (bus < 0) {
+        if (reject(r, rep_.skipped_unmapped,
+                   "the interface '" + std::string(r.iface) +
+                       "' is not mapped to a bus (use --map " + std::string(r.iface) +
+                       "=sensor|controller|axes)")) {
+          return false;
+        }
+        continue;
+      }
+      const FrameRole role = classify_replay_frame(bus, r.frame);
+      if (role == FrameRole::kUnknown) {
+        char id[16];
+        std::snprintf(id, sizeof id, "%03X", r.frame.id);
+        if (reject(r, rep_.skipped_unknown_id,
+                   std::string("the ID ") + id + " is not a frame of the " + replay_bus_name(bus) +
+                       " bus (interface " + std::string(r.iface) +
+                       "); check the --map options, or use --lenient to skip such frames")) {
+          return false;
+        }
+        continue;
+      }
+      out.t_ns = r.t_log_ns;
+      out.bus = bus;
+      out.role = role;
+      out.frame = r.frame;
+      out.frame.t_rx_ns = r.t_log_ns;
+      out.line = r.line;
+      return true;
+    }
+  }
+
+  [[nodiscard]] bool failed() const noexcept { return failed_; }
+  [[nodiscard]] const std::string& error() const noexcept { return error_; }
+
+ private:
+  bool reject(const hal::CandumpRecord& r, std::uint64_t& counter, const std::string& sentence) {
+    const std::string msg = reader_.name() + ":" + std::to_string(r.line) + ": " + sentence;
+    if (!opt_.lenient) {
+      error_ = msg;
+      failed_ = true;
+      return true;
+    }
+    ++counter;
+    if (rep_.skipped_messages.size() < opt_.max_kept_messages) rep_.skipped_messages.push_back(msg);
+    return false;
+  }
+
+  hal::CandumpReader& reader_;
+  const ReplayOptions& opt_;
+  ReplayReport& rep_;
+  bool failed_ = false;
+  std::string error_;
+};
+
+// The reader's own skipped lines come after the replay's in the kept messages.
+void finish_read_stats(const hal::CandumpReader& reader, ReplayReport& rep) {
+  rep.read = reader.stats();
+  rep.interfaces = reader.interfaces();
+  for (const std::string& m : reader.skipped_messages())
+    rep.skipped_messages.push_back(m);
+}
+
+hal::CandumpReaderOptions reader_options(const ReplayOptions& opt) {
+  hal::CandumpReaderOptions o;
+  o.lenient = opt.lenient;
+  o.time_order = opt.time_order;
+  o.max_kept_messages = opt.max_kept_messages;
+  return o;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Lockstep.
+
+/// The firmware's static instances for a lockstep replay: the real ControlCycle on in-memory
+/// buses and a fake clock. The cycle sends through one endpoint per bus; a second endpoint on
+/// each bus captures whatever it sends.
+struct LockstepFirmware {
+  explicit LockstepFirmware(const CycleConfig& cfg)
+      : cycle(cfg, {&rings[0], &rings[1], &rings[2]}, *tx[2], telemetry, nullptr) {}
+
+  hal::FakeClock clock{0};
+  std::array<hal::MemoryCanHub, kBuses> hubs{hal::MemoryCanHub{"sensor", clock},
+                                             hal::MemoryCanHub{"controller", clock},
+                                             hal::MemoryCanHub{"axes", clock}};
+  std::array<hal::MemoryCanBus*, kBuses> tx{attach_tx(0), attach_tx(1), attach_tx(2)};
+  std::array<hal::MemoryCanBus*, kBuses> capture{hubs[0].attach(), hubs[1].attach(),
+                                                 hubs[2].attach()};
+  std::array<RxRing, kBuses> rings{};
+  TelemetryRing telemetry;
+  ControlCycle cycle;
+
+ private:
+  hal::MemoryCanBus* attach_tx(int b) {
+    hal::CanBusOptions o;
+    o.rx_enabled = false;
+    return hubs[static_cast<std::size_t>(b)].attach(o);
+  }
+};
+
+std::int64_t floor_div(std::int64_t a, std::int64_t b) {
+  std::int64_t q = a / b;
+  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
+  return q;
+}
+
+/// The first recorded output's time, by a separate pass over the file; -1 when none.
+bool first_output_time(const std::string& path, const ReplayOptions& opt, std::int64_t& t_out,
+                       std::string& error) {
+  hal::CandumpReader reader;
+  if (!reader.open(path, reader_options(opt))) {
+    error = reader.error();
+    return false;
+  }
+  ReplayReport scratch;
+  ReplayOptions o = opt;
+  o.lenient = true;  // errors are reported by the main pass
+  LogSource src(reader, o, scratch);
+  Rec r;
+  t_out = -1;
+  while (src.next(r)) {
+    if (r.role == FrameRole::kOutput) {
+      t_out = r.t_ns;
+      break;
+    }
+  }
+  return true;
+}
+
+std::string bus_iface(const ReplayOptions& opt, int bus) {
+  for (const auto& [name, b] : opt.map) {
+    if (b == bus && hal::candump_iface_name_ok(name)) return name;
+  }
+  return replay_bus_name(bus);
+}
+
+int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int64_t t_first_output,
+                 ReplayReport& rep, std::string& error) {
+  const std::int64_t t_wall0 = hal::monotonic_now_ns();
+  rep.mode = "lockstep";
+  rep.log = reader.name();
+  const std::int64_t period = opt.cycle.period_ns;
+  rep.period_ns = period;
+  LogSource src(reader, opt, rep);
+  Rec peek;
+  bool have = src.next(peek);
+  if (!have) {
+    finish_read_stats(reader, rep);
+    error = src.failed() ? src.error() : reader.name() + ": the log has no usable frames";
+    return kReplayBadInput;
+  }
+  rep.t_first_ns = peek.t_ns;
+  std::int64_t t0 = peek.t_ns;
+  if (opt.phase == ReplayPhase::kOffset) t0 += opt.phase_offset_ns;
+  if (opt.phase == ReplayPhase::kFirstOutput && t_first_output >= 0) {
+    // The grid through the first output, tick 0 the first grid point at or after frame 1.
+    t0 = t_first_output - floor_div(t_first_output - peek.t_ns, period) * period;
+  }
+  rep.t_tick0_ns = t0;
+
+  auto fw = std::make_unique<LockstepFirmware>(opt.cycle);
+  hal::PeriodicTimer timer(fw->clock, period, period / 4, 3);
+  fw->clock.set_ns(t0 - period);
+  timer.start(t0);
+  Comparator cmp(rep, opt.max_diffs);
+
+  std::FILE* out = nullptr;
+  std::array<std::string, kBuses> iface{bus_iface(opt, 0), bus_iface(opt, 1), bus_iface(opt, 2)};
+  if (!opt.outputs_path.empty()) {
+    out = std::fopen(opt.outputs_path.c_str(), "w");
+    if (out == nullptr) {
+      error = opt.outputs_path + ": cannot create the outputs log: " + std::strerror(errno);
+      return kReplayBadInput;
+    }
+  }
+  char line[hal::kCandumpMaxLineLen + 1];
+
+  rep.t_last_ns = peek.t_ns;
+  std::uint64_t pushed_since_tick = 0;
+  for (std::uint64_t k = 0;; ++k) {
+    const std::int64_t due = timer.due_ns(k);
+    while (have && peek.t_ns <= due) {
+      rep.t_last_ns = std::max(rep.t_last_ns, peek.t_ns);
+      const auto b = static_cast<std::size_t>(peek.bus);
+      if (peek.role == FrameRole::kInput) {
+        ++rep.inputs;
+        ++rep.inputs_per_bus[b];
+        ++pushed_since_tick;
+        if (!fw->rings[b].try_push(peek.frame)) fw->cycle.count_rx_drop_from_rx(peek.bus, 1);
+      } else if (peek.role == FrameRole::kOutput) {
+        ++rep.recorded_outputs;
+        ++rep.recorded_per_bus[b];
+        cmp.recorded(
+            {floor_div(peek.t_ns - t0, period), peek.bus, peek.frame, peek.t_ns, peek.line});
+      } else {
+        ++rep.ignored;
+      }
+      have = src.next(peek);
+    }
+    if (src.failed()) {
+      if (out != nullptr) std::fclose(out);
+      finish_read_stats(reader, rep);
+      error = src.error();
+      return kReplayBadInput;
+    }
+    if (!have && due > rep.t_last_ns) {
+      rep.inputs_after_last_tick = pushed_since_tick;
+      break;
+    }
+    pushed_since_tick = 0;
+    const hal::TickInfo tick = timer.wait_next();
+    fw->cycle.run_tick(tick, fw->clock);
+    ++rep.ticks;
+    CycleRecord r;
+    while (fw->telemetry.try_pop(r)) {
+    }
+    for (int b = 0; b < kBuses; ++b) {
+      hal::CanFrame f;
+      while (fw->capture[static_cast<std::size_t>(b)]->try_receive(f) == hal::IoResult::kOk) {
+        ++rep.produced_outputs;
+        ++rep.produced_per_bus[static_cast<std::size_t>(b)];
+        cmp.produced({static_cast<std::int64_t>(k), b, f, f.t_rx_ns, 0});
+        if (out != nullptr) {
+          const std::size_t n = hal::format_candump_line(
+              f.t_rx_ns, iface[static_cast<std::size_t>(b)], f, line, sizeof line);
+          if (n > 0) std::fwrite(line, 1, n, out);
+        }
+      }
+    }
+    cmp.flush(static_cast<std::int64_t>(k) - 1);
+  }
+  cmp.flush(INT64_MAX);
+  if (out != nullptr && std::fclose(out) != 0) {
+    error = opt.outputs_path + ": cannot write the outputs log";
+    return kReplayBadInput;
+  }
+  finish_read_stats(reader, rep);
+  rep.firmware_faults = fw->cycle.last_record().faults;
+  rep.wall_s = static_cast<double>(hal::monotonic_now_ns() - t_wall0) / 1e9;
+  return rep.identical() ? kReplayIdentical : kReplayDiffers;
+}
+
+std::int64_t quantile(std::vector<std::int64_t>& v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  // Nearest rank: the smallest value with at least p of the samples at or below it.
+  auto rank = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size())));
+  if (rank == 0) rank = 1;
+  return v[std::min(rank, v.size()) - 1];
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+const char* replay_bus_name(int bus) noexcept {
+  constexpr const char* kNames[kBuses] = {"sensor", "controller", "axes"};
+  return bus >= 0 && bus < kBuses ? kNames[bus] : "unknown";
+}
+
+bool parse_replay_map(const std::string& text, std::string& iface, int& bus, std::string& error) {
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == text.size()) {
+    error = "a mapping is IFACE=BUS, for example vcan0=sensor, not '" + text + "'";
+    return false;
+  }
+  iface = text.substr(0, eq);
+  const std::string b = text.substr(eq + 1);
+  for (int k = 0; k < kBuses; ++k) {
+    if (b == replay_bus_name(k) || b == std::to_string(k)) {
+      bus = k;
+      return true;
+    }
+  }
+  error = "unknown bus '" + b + "' in '" + text + "' (sensor, controller or axes)";
+  return false;
+}
+
+FrameRole classify_replay_frame(int bus, const hal::CanFrame& f) noexcept {
+  if (bus < 0 || bus >= kBuses) return FrameRole::kUnknown;
+  const hal::CanBusOptions& rx = rx_filters()[static_cast<std::size_t>(bus)];
+  if (f.is_error()) return rx.error_frames ? FrameRole::kInput : FrameRole::kIgnored;
+  const KnownFrame* k = find_known(bus, f);
+  if (k == nullptr) return FrameRole::kUnknown;
+  if (k->sent_by_tcss) return FrameRole::kOutput;
+  return hal::passes_filters(rx, f) ? FrameRole::kInput : FrameRole::kIgnored;
+}
+
+int replay_lockstep(const std::string& path, const ReplayOptions& opt, ReplayReport& report,
+                    std::string& error) {
+  report = ReplayReport{};
+  if (opt.cycle.period_ns <= 0) {
+    error = "the period must be positive";
+    return kReplayBadInput;
+  }
+  std::int64_t t_out = -1;
+  if (opt.phase == ReplayPhase::kFirstOutput) {
+    if (path == "-") {
+      error = "--tick-phase first-output reads the log twice and needs a file, not stdin";
+      return kReplayBadInput;
+    }
+    if (!first_output_time(path, opt, t_out, error)) return kReplayBadInput;
+  }
+  hal::CandumpReader reader;
+  if (!reader.open(path, reader_options(opt))) {
+    error = reader.error();
+    return kReplayBadInput;
+  }
+  return run_lockstep(reader, opt, t_out, report, error);
+}
+
+int replay_lockstep_text(std::string text, const std::string& name, const ReplayOptions& opt,
+                         ReplayReport& report, std::string& error) {
+  report = ReplayReport{};
+  std::int64_t t_out = -1;
+  if (opt.phase == ReplayPhase::kFirstOutput) {
+    hal::CandumpReader pre;
+    if (pre.open_text(text, name, reader_options(opt))) {
+      ReplayReport scratch;
+      ReplayOptions o = opt;
+      o.lenient = true;
+      LogSource src(pre, o, scratch);
+      Rec r;
+      while (src.next(r)) {
+        if (r.role == FrameRole::kOutput) {
+          t_out = r.t_ns;
+          break;
+        }
+      }
+    }
+  }
+  hal::CandumpReader reader;
+  if (!reader.open_text(std::move(text), name, reader_options(opt))) {
+    error = reader.error();
+    return kReplayBadInput;
+  }
+  return run_lockstep(reader, opt, t_out, report, error);
+}
+
+int replay_realtime(const std::string& path, const ReplayOptions& opt,
+                    const ReplayRealtimeOptions& rt, ReplayReport& report, std::string& error) {
+  report = ReplayReport{};
+  report.mode = "realtime";
+  report.period_ns = opt.cycle.period_ns;
+  hal::CandumpReader reader;
+  if (!reader.open(path, reader_options(opt))) {
+    error = reader.error();
+    return kReplayBadInput;
+  }
+  report.log = reader.name();
+  // The whole log is read before the first send, so that reading never delays a frame.
+  std::vector<Rec> inputs;
+  Comparator cmp(report, opt.max_diffs);
+  {
+    LogSource src(reader, opt, report);
+    Rec r;
+    bool first = true;
+    while (src.next(r)) {
+      if (first) report.t_first_ns = r.t_ns;
+      first = false;
+      report.t_last_ns = std::max(report.t_last_ns, r.t_ns);
+      const auto b = static_cast<std::size_t>(r.bus);
+      if (r.role == FrameRole::kInput) {
+        ++report.inputs;
+        ++report.inputs_per_bus[b];
+        inputs.push_back(r);
+      } else if (r.role == FrameRole::kOutput) {
+        ++report.recorded_outputs;
+        ++report.recorded_per_bus[b];
+        cmp.recorded({0, r.bus, r.frame, r.t_ns, r.line});
+      } else {
+        ++report.ignored;
+      }
+    }
+    finish_read_stats(reader, report);
+    if (src.failed()) {
+      error = src.error();
+      return kReplayBadInput;
+    }
+    if (first) {
+      error = reader.name() + ": the log has no usable frames";
+      return kReplayBadInput;
+    }
+  }
+
+  // Buses: a send-only handle per bus, and a capture handle per bus taking only the IDs the
+  // firmware sends there.
+  std::array<std::unique_ptr<hal::CanBus>, kBuses> tx;
+  std::array<std::unique_ptr<hal::CanBus>, kBuses> cap;
+  for (int b = 0; b < kBuses; ++b) {
+    const auto ub = static_cast<std::size_t>(b);
+    hal::CanBusOptions to;
+    to.rx_enabled = false;
+    to.error_frames = false;
+    tx[ub] = hal::open_can_bus(rt.transport, rt.bus_names[ub], to, error);
+    if (!tx[ub]) {
+      error = "cannot open the " + std::string(replay_bus_name(b)) + " bus '" + rt.bus_names[ub] +
+              "': " + error;
+      return kReplayFailed;
+    }
+    hal::CanBusOptions co;
+    co.error_frames = false;
+    for (const KnownFrame& k : known_frames()) {
+      if (k.bus == b && k.sent_by_tcss && co.filter_count < hal::kMaxFilters) {
+        co.filters[co.filter_count++] = {k.id, 0x7FF, false, true};
+      }
+    }
+    if (co.filter_count == 0) continue;
+    cap[ub] = hal::open_can_bus(rt.transport, rt.bus_names[ub], co, error);
+    if (!cap[ub]) {
+      error = "cannot open the " + std::string(replay_bus_name(b)) + " bus '" + rt.bus_names[ub] +
+              "' for capture: " + error;
+      return kReplayFailed;
+    }
+  }
+  std::atomic<bool> stop{false};
+  std::array<std::vector<hal::CanFrame>, kBuses> captured;
+  std::vector<std::thread> threads;
+  for (int b = 0; b < kBuses; ++b) {
+    const auto ub = static_cast<std::size_t>(b);
+    if (!cap[ub]) continue;
+    captured[ub].reserve(report.recorded_per_bus[ub] + 1024);
+    threads.emplace_back([&, ub] {
+      hal::CanFrame f;
+      while (!stop.load(std::memory_order_relaxed)) {
+        if (!cap[ub]->wait_for_frame(5'000'000)) continue;
+        while (cap[ub]->try_receive(f) == hal::IoResult::kOk)
+          captured[ub].push_back(f);
+      }
+      while (cap[ub]->try_receive(f) == hal::IoResult::kOk)
+        captured[ub].push_back(f);
+    });
+  }
+
+  hal::RtOptions ro;
+  ro.lock_memory = rt.lock_memory;
+  ro.fifo_priority = rt.priority;
+  const hal::RtReport pr = hal::setup_process_rt(ro);
+  const hal::RtReport tr = hal::setup_thread_rt(ro);
+  if (!pr.warnings.empty() || !tr.warnings.empty()) {
+    std::fprintf(stderr, "tcss-replay: warning: %s%s\n", pr.warnings.c_str(), tr.warnings.c_str());
+  }
+  std::vector<std::int64_t> late;
+  late.reserve(inputs.size());
+  hal::MonotonicClock clock;
+  const std::int64_t t_start = clock.now_ns() + rt.lead_ns;
+  const std::int64_t t_wall0 = hal::monotonic_now_ns();
+  for (const Rec& r : inputs) {
+    const std::int64_t target = t_start + (r.t_ns - report.t_first_ns);
+    clock.sleep_until_ns(target);
+    const std::int64_t t_send = clock.now_ns();
+    late.push_back(t_send - target);
+    hal::CanFrame f = r.frame;
+    f.t_rx_ns = 0;
+    hal::IoResult res = tx[static_cast<std::size_t>(r.bus)]->try_send(f);
+    if (res == hal::IoResult::kEmpty) res = tx[static_cast<std::size_t>(r.bus)]->try_send(f);
+    if (res != hal::IoResult::kOk) ++report.lateness.send_failures;
+  }
+  clock.sleep_until_ns(clock.now_ns() + rt.settle_ns);
+  stop.store(true);
+  for (auto& t : threads)
+    t.join();
+  report.wall_s = static_cast<double>(hal::monotonic_now_ns() - t_wall0) / 1e9;
+  report.lateness.frames = late.size();
+  report.lateness.p50_ns = quantile(late, 0.5);
+  report.lateness.p99_ns = quantile(late, 0.99);
+  report.lateness.max_ns = late.empty() ? 0 : late.back();
+  for (int b = 0; b < kBuses; ++b) {
+    for (const hal::CanFrame& f : captured[static_cast<std::size_t>(b)]) {
+      ++report.produced_outputs;
+      ++report.produced_per_bus[static_cast<std::size_t>(b)];
+      cmp.produced({0, b, f, f.t_rx_ns, 0});
+    }
+  }
+  cmp.flush(INT64_MAX);
+  for (ReplayDiff& d : report.diffs)
+    d.tick = -1;
+  return report.identical() ? kReplayIdentical : kReplayDiffers;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reports.
+
+namespace {
+
+const char* kind_name(ReplayDiff::Kind k) {
+  switch (k) {
+    case ReplayDiff::Kind::kDiffers:
+      return "differs";
+    case ReplayDiff::Kind::kMissing:
+      return "missing";
+    case ReplayDiff::Kind::kExtra:
+      return "extra";
+  }
+  return "?";
+}
+
+nlohmann::json counts_json(const ReplayCounts& c) {
+  return {{"identical", c.identical},
+          {"differing", c.differing},
+          {"missing", c.missing},
+          {"extra", c.extra}};
+}
+
+std::string log_time(std::int64_t ns) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%" PRId64 ".%06" PRId64, ns / 1'000'000'000,
+                (ns % 1'000'000'000) / 1000);
+  return b;
+}
+
+}  // namespace
+
+std::string replay_json(const ReplayReport& r) {
+  using nlohmann::json;
+  json skipped = json::object();
+  for (std::size_t e = 1; e < hal::kCandumpErrorCount; ++e) {
+    if (r.read.skipped_by_error[e] != 0) {
+      skipped[hal::candump_error_name(static_cast<hal::CandumpError>(e))] =
+          r.read.skipped_by_error[e];
+    }
+  }
+  if (r.skipped_unknown_id != 0) skipped["unknown_id"] = r.skipped_unknown_id;
+  if (r.skipped_unmapped != 0) skipped["unmapped_interface"] = r.skipped_unmapped;
+  json buses = json::object();
+  for (int b = 0; b < kBuses; ++b) {
+    const auto ub = static_cast<std::size_t>(b);
+    json c = counts_json(r.per_bus[ub]);
+    c["inputs"] = r.inputs_per_bus[ub];
+    c["recorded_outputs"] = r.recorded_per_bus[ub];
+    c["produced_outputs"] = r.produced_per_bus[ub];
+    buses[replay_bus_name(b)] = c;
+  }
+  json diffs = json::array();
+  for (const ReplayDiff& d : r.diffs) {
+    json j = {{"kind", kind_name(d.kind)},
+              {"tick", d.tick},
+              {"bus", replay_bus_name(d.bus)},
+              {"id", d.id},
+              {"index", d.index}};
+    if (d.kind == ReplayDiff::Kind::kDiffers) {
+      j["field"] = d.field;
+      j["byte"] = d.byte;
+      j["recorded"] = d.recorded;
+      j["produced"] = d.produced;
+    }
+    if (d.kind != ReplayDiff::Kind::kExtra) {
+      j["line"] = d.line;
+      j["t_recorded"] = log_time(d.t_recorded_ns);
+    }
+    if (d.kind != ReplayDiff::Kind::kMissing) j["t_produced"] = log_time(d.t_produced_ns);
+    diffs.push_back(j);
+  }
+  json j = {
+      {"mode", r.mode},
+      {"log", r.log},
+      {"result", r.identical() ? "identical" : "differs"},
+      {"lines",
+       {{"read", r.read.lines_read},
+        {"used", r.lines_used()},
+        {"skipped", r.lines_skipped()},
+        {"blank", r.read.blank_lines},
+        {"comment", r.read.comment_lines},
+        {"skipped_by_reason", skipped}}},
+      {"frames",
+       {{"inputs", r.inputs},
+        {"recorded_outputs", r.recorded_outputs},
+        {"produced_outputs", r.produced_outputs},
+        {"ignored", r.ignored},
+        {"inputs_after_last_tick", r.inputs_after_last_tick}}},
+      {"interfaces", r.interfaces},
+      {"period_ms", static_cast<double>(r.period_ns) / 1e6},
+      {"ticks", r.ticks},
+      {"t_first", log_time(r.t_first_ns)},
+      {"t_last", log_time(r.t_last_ns)},
+      {"t_tick0", log_time(r.t_tick0_ns)},
+      {"wall_s", r.wall_s},
+      {"comparison", counts_json(r.total)},
+      {"buses", buses},
+      {"first_divergence", r.diffs.empty() ? json(nullptr) : diffs[0]},
+      {"differences", diffs},
+      {"skipped_messages", r.skipped_messages},
+      {"firmware_faults", r.firmware_faults},
+  };
+  if (r.mode == "realtime") {
+    j["lateness_us"] = {{"frames", r.lateness.frames},
+                        {"p50", static_cast<double>(r.lateness.p50_ns) / 1e3},
+                        {"p99", static_cast<double>(r.lateness.p99_ns) / 1e3},
+                        {"max", static_cast<double>(r.lateness.max_ns) / 1e3},
+                        {"send_failures", r.lateness.send_failures}};
+  }
+  return j.dump(2) + "\n";
+}
+
+std::string replay_text(const ReplayReport& r) {
+  std::string s;
+  char b[512];
+  std::snprintf(b, sizeof b, "replay (%s) of %s: %s\n", r.mode.c_str(), r.log.c_str(),
+                r.identical() ? "outputs IDENTICAL" : "outputs DIFFER");
+  s += b;
+  std::snprintf(b, sizeof b,
+                "  lines: %" PRIu64 " read, %" PRIu64 " used, %" PRIu64 " skipped (%" PRIu64
+                " blank, %" PRIu64 " comment)\n",
+                r.read.lines_read, r.lines_used(), r.lines_skipped(), r.read.blank_lines,
+                r.read.comment_lines);
+  s += b;
+  std::snprintf(b, sizeof b,
+                "  frames: %" PRIu64 " inputs fed, %" PRIu64 " recorded outputs, %" PRIu64
+                " produced, %" PRIu64 " ignored\n",
+                r.inputs, r.recorded_outputs, r.produced_outputs, r.ignored);
+  s += b;
+  if (r.mode == "lockstep") {
+    std::snprintf(b, sizeof b,
+                  "  ticks: %" PRIu64 " of %.3f ms from %s (log time), %.2f s of log in %.3f s\n",
+                  r.ticks, static_cast<double>(r.period_ns) / 1e6, log_time(r.t_tick0_ns).c_str(),
+                  static_cast<double>(r.t_last_ns - r.t_first_ns) / 1e9, r.wall_s);
+    s += b;
+  } else {
+    std::snprintf(b, sizeof b,
+                  "  sent %" PRIu64
+                  " frames, lateness p50 %.1f us, p99 %.1f us, max %.1f us; %" PRIu64
+                  " send failures\n",
+                  r.lateness.frames, static_cast<double>(r.lateness.p50_ns) / 1e3,
+                  static_cast<double>(r.lateness.p99_ns) / 1e3,
+                  static_cast<double>(r.lateness.max_ns) / 1e3, r.lateness.send_failures);
+    s += b;
+  }
+  std::snprintf(b, sizeof b,
+                "  comparison: %" PRIu64 " identical, %" PRIu64 " differing, %" PRIu64
+                " missing, %" PRIu64 " extra\n",
+                r.total.identical, r.total.differing, r.total.missing, r.total.extra);
+  s += b;
+  for (int bus = 0; bus < kBuses; ++bus) {
+    const auto ub = static_cast<std::size_t>(bus);
+    if (r.recorded_per_bus[ub] == 0 && r.produced_per_bus[ub] == 0) continue;
+    const ReplayCounts& c = r.per_bus[ub];
+    std::snprintf(b, sizeof b,
+                  "    %-10s %" PRIu64 " identical, %" PRIu64 " differing, %" PRIu64
+                  " missing, %" PRIu64 " extra\n",
+                  replay_bus_name(bus), c.identical, c.differing, c.missing, c.extra);
+    s += b;
+  }
+  if (!r.diffs.empty()) {
+    const ReplayDiff& d = r.diffs[0];
+    if (d.kind == ReplayDiff::Kind::kDiffers) {
+      std::snprintf(b, sizeof b,
+                    "  first divergence: tick %" PRId64
+                    ", %s bus, ID 0x%03X (#%u in the tick), "
+                    "field %s: recorded %" PRId64 ", produced %" PRId64 " (log line %" PRIu64 ")\n",
+                    d.tick, replay_bus_name(d.bus), d.id, d.index, d.field.c_str(), d.recorded,
+                    d.produced, d.line);
+    } else {
+      std::snprintf(b, sizeof b,
+                    "  first divergence: tick %" PRId64
+                    ", %s bus, ID 0x%03X (#%u in the tick) "
+                    "%s%s\n",
+                    d.tick, replay_bus_name(d.bus), d.id, d.index,
+                    d.kind == ReplayDiff::Kind::kMissing ? "recorded but not produced, log line "
+                                                         : "produced but not recorded",
+                    d.kind == ReplayDiff::Kind::kMissing ? std::to_string(d.line).c_str() : "");
+    }
+    s += b;
+  }
+  for (std::size_t k = 0; k < r.skipped_messages.size() && k < 5; ++k) {
+    s += "  skipped: " + r.skipped_messages[k] + "\n";
+  }
+  return s;
+}
+
+}  // namespace tcss::firmware
