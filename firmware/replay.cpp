@@ -954,22 +954,25 @@ std::string replay_text(const ReplayReport& r) {
   }
   if (!r.diffs.empty()) {
     const ReplayDiff& d = r.diffs[0];
+    char where[96];
+    if (d.tick >= 0) {
+      std::snprintf(where, sizeof where, "tick %" PRId64 ", %s bus, ID 0x%03X (#%u in the tick)",
+                    d.tick, replay_bus_name(d.bus), d.id, d.index);
+    } else {
+      std::snprintf(where, sizeof where, "%s bus, ID 0x%03X (#%u of that ID in the run)",
+                    replay_bus_name(d.bus), d.id, d.index);
+    }
     if (d.kind == ReplayDiff::Kind::kDiffers) {
       std::snprintf(b, sizeof b,
-                    "  first divergence: tick %" PRId64
-                    ", %s bus, ID 0x%03X (#%u in the tick), "
-                    "field %s: recorded %" PRId64 ", produced %" PRId64 " (log line %" PRIu64 ")\n",
-                    d.tick, replay_bus_name(d.bus), d.id, d.index, d.field.c_str(), d.recorded,
-                    d.produced, d.line);
-    } else {
+                    "  first divergence: %s, field %s: recorded %" PRId64 ", produced %" PRId64
+                    " (log line %" PRIu64 ")\n",
+                    where, d.field.c_str(), d.recorded, d.produced, d.line);
+    } else if (d.kind == ReplayDiff::Kind::kMissing) {
       std::snprintf(b, sizeof b,
-                    "  first divergence: tick %" PRId64
-                    ", %s bus, ID 0x%03X (#%u in the tick) "
-                    "%s%s\n",
-                    d.tick, replay_bus_name(d.bus), d.id, d.index,
-                    d.kind == ReplayDiff::Kind::kMissing ? "recorded but not produced, log line "
-                                                         : "produced but not recorded",
-                    d.kind == ReplayDiff::Kind::kMissing ? std::to_string(d.line).c_str() : "");
+                    "  first divergence: %s recorded but not produced (log line %" PRIu64 ")\n",
+                    where, d.line);
+    } else {
+      std::snprintf(b, sizeof b, "  first divergence: %s produced but not recorded\n", where);
     }
     s += b;
   }
