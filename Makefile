@@ -11,7 +11,7 @@ TSAN_TESTS = ^(SpscRing|SimBus|LogWriter|NoHeap)\.
 
 SOURCES = $(shell git ls-files '*.cpp' '*.hpp' 2>/dev/null || find control hal drivers firmware sim-bus tests -name '*.[ch]pp')
 
-.PHONY: all deps configure build test test-unit test-vcan run bench check-format format tidy \
+.PHONY: all deps configure build test test-unit test-vcan run jitter bench check-format format tidy \
         cppcheck asan tsan clean help
 
 all: build
@@ -21,6 +21,7 @@ help:
 	@echo "make test         build and run every test, including the vcan VM test"
 	@echo "make test-unit    unit, component and integration tests only (no VM)"
 	@echo "make test-vcan    the SocketCAN tests inside a qemu VM"
+	@echo "make jitter       tcss cycle vs cyclictest, idle and loaded (DURATION_S=$(DURATION_S) each), $(BUILD)/jitter/"
 	@echo "make bench        Google Benchmark binaries, JSON in $(BUILD)/bench/"
 	@echo "make deps build check-format format tidy cppcheck asan tsan clean"
 
@@ -48,6 +49,9 @@ test-vcan: deps
 
 run: deps build
 	scripts/run.sh --build $(BUILD) --duration $(DURATION_S)
+
+jitter: deps build
+	scripts/jitter.sh --build $(BUILD) --duration $(DURATION_S)
 
 bench: build
 	@mkdir -p $(BUILD)/bench

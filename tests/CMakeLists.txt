@@ -32,6 +32,10 @@ foreach(src IN LISTS TCSS_SCRIPT_TESTS)
   add_test(NAME ${name} COMMAND bash ${src} ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
   set_tests_properties(${name} PROPERTIES LABELS script TIMEOUT 900)
 endforeach()
+# The jitter report loads the machine (stress-ng) and measures latency: it runs alone.
+if(TEST jitter_test)
+  set_tests_properties(jitter_test PROPERTIES RUN_SERIAL TRUE)
+endif()
 add_subdirectory(vm)
 
 # Small helper executables the script tests drive (build/bin/<name>), one per tests/tools/*.cpp.
