@@ -28,6 +28,7 @@
 #include "drivers/axes/axes_link.hpp"
 #include "drivers/controller/controller_link.hpp"
 #include "firmware/runtime.hpp"
+#include "hal/clock.hpp"
 
 namespace {
 
@@ -158,6 +159,18 @@ int main(int argc, char** argv) {
     }
   });
 
+  // What one read of the thread CPU clock costs here: each phase's CPU time includes about
+  // one such read (reported with the figures).
+  std::int64_t cpu_read_ns = 0;
+  {
+    constexpr int kReads = 2'000;
+    const std::int64_t t0 = hal::monotonic_now_ns();
+    std::int64_t sink = 0;
+    for (int i = 0; i < kReads; ++i)
+      sink += hal::thread_cpu_now_ns() & 1;
+    cpu_read_ns = (hal::monotonic_now_ns() - t0 - (sink < 0 ? 1 : 0)) / kReads;
+  }
+
   RecordStore store(ticks);
   cfg.record_sink = &store;
   firmware::RuntimeResult result;
@@ -231,6 +244,7 @@ int main(int argc, char** argv) {
 
   nlohmann::json j = nlohmann::json::parse(firmware::summary_json(cfg, result));
   j["records"] = recs.size();
+  j["cpu_clock_read_ns"] = cpu_read_ns;
   j["setpoints"] = {{"sent_in_window", sent_in_window},
                     {"matched", matched},
                     {"unmatched", sent_in_window - matched},

@@ -77,6 +77,7 @@ def read_tcss(dirs):
     lat_total, lat_wait, lat_tick = [], [], []
     log_lost = 0
     observer_overflows = 0
+    cpu_read = []
     for d in dirs:
         seg_counts = 0
         seg_vals = []
@@ -113,6 +114,7 @@ def read_tcss(dirs):
         observer_overflows += (s["setpoints"]["observer_overflows_controller"] +
                                s["setpoints"]["observer_overflows_axes"])
         log_lost += s["log"]["frames_lost"]
+        cpu_read.append(s["cpu_clock_read_ns"])
         with open(os.path.join(d, "setpoints.csv")) as f:
             for row in csv.DictReader(f):
                 tc, ta, td = int(row["t_controller_ns"]), int(row["t_axes_ns"]), int(row["t_due_ns"])
@@ -125,6 +127,8 @@ def read_tcss(dirs):
     for p in PHASES:
         out["exec_us"][p] = {"wall": sample_stats(phases[p]["wall"]),
                              "cpu": sample_stats(phases[p]["cpu"])}
+    # Each phase's times include part of one read of the CPU clock (a system call).
+    out["exec_us"]["cpu_clock_read_us"] = round(sorted(cpu_read)[len(cpu_read) // 2] / 1000.0, 2)
     out["deadlines"] = totals
     out["faults"] = faults
     out["frames_dropped"] = {"per_bus": dropped, "frame_log_lost": log_lost,
@@ -220,6 +224,9 @@ def text(r):
             f"{s['dir']} {s['samples']} {fmt(s['p50'])}/{fmt(s['p99'])}/{fmt(s['max'])}"
             for pair in zip(tl["segments"], yl["segments"]) for s in pair))
         lines.append(f"  execution time per phase (us)   wall p50/p99/max        cpu p50/p99/max")
+        lines.append(f"    (one read of the thread CPU clock takes {fmt(t['exec_us']['cpu_clock_read_us'])} "
+                     f"us of wall time here; part of it lands in every phase: phases near 2 us "
+                     f"are mostly that read)")
         for p in PHASES + ["tick"]:
             e = t["exec_us"][p]
             w = e["wall"]
@@ -340,6 +347,8 @@ def check(path):
             if s["samples"] != s["cycles_in_summary"]:
                 need(cond, f"{s['dir']}: {s['samples']} tick rows but {s['cycles_in_summary']} cycles in its summary")
         for p, e in t["exec_us"].items():
+            if not isinstance(e, dict):
+                continue
             for kind, st in e.items():
                 v = [st["p50"], st["p99"], st["max"]]
                 if None in v or v != sorted(v) or st["samples"] != t["ticks"]:
