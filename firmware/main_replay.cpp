@@ -15,7 +15,7 @@ controller and axes buses to the firmware and compares what the firmware sends w
 outputs recorded in the log (docs/replay.md).
 
   lockstep (default)  the firmware's cycle runs in this process in virtual time, tick by
-                      tick from the first frame, as fast as the machine goes
+                      tick, as fast as the machine goes
   --realtime          the log's input frames go out on the buses at their recorded times to
                       a tcss-firmware that is already running; its outputs are captured
 
@@ -26,9 +26,11 @@ options:
   --period-ms MS      tick period (default 4)
   --stale-after-ms MS stream stale after this age (default 6, as tcss-firmware)
   --lost-after-ms MS  stream lost after this age (default 14, as tcss-firmware)
-  --tick-phase P      first-frame (default: tick 0 due at the first frame), first-output
-                      (the grid through the first recorded output: the recording firmware's
-                      own tick times), or a number of microseconds after the first frame
+  --tick-phase P      where the ticks fall: auto (default: outputs when the log has
+                      recorded outputs, else first-frame), outputs (the recording firmware's
+                      own tick grid, found from the times of its output frames),
+                      first-frame (tick 0 due at the first frame), or a number of
+                      microseconds after the first frame
   --lenient           skip bad lines, unknown IDs and unmapped interfaces, and count them
   --per-interface-order  timestamps need only be non-decreasing per interface
   --json PATH         write the summary as JSON
@@ -111,10 +113,12 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--tick-phase") {
       const std::string p = value();
-      if (p == "first-frame") {
+      if (p == "auto") {
+        opt.phase = firmware::ReplayPhase::kAuto;
+      } else if (p == "first-frame") {
         opt.phase = firmware::ReplayPhase::kFirstFrame;
-      } else if (p == "first-output") {
-        opt.phase = firmware::ReplayPhase::kFirstOutput;
+      } else if (p == "outputs") {
+        opt.phase = firmware::ReplayPhase::kOutputs;
       } else {
         opt.phase = firmware::ReplayPhase::kOffset;
         opt.phase_offset_ns = static_cast<std::int64_t>(parse_number(a, p.c_str()) * 1e3);
@@ -129,7 +133,9 @@ int main(int argc, char** argv) {
     } else if (a == "--outputs") {
       opt.outputs_path = value();
     } else if (a == "--max-diffs") {
-      opt.max_diffs = static_cast<std::size_t>(parse_number(a, value()));
+      const double n = parse_number(a, value());
+      if (n < 0) usage_error("--max-diffs must not be negative");
+      opt.max_diffs = static_cast<std::size_t>(n);
     } else if (a == "--quiet") {
       quiet = true;
     } else if (a == "--realtime") {

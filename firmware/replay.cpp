@@ -120,11 +120,12 @@ void describe_difference(int bus, const hal::CanFrame& rec, const hal::CanFrame&
     return;
   }
   if (const KnownFrame* k = find_known(bus, rec); k != nullptr) {
-    // Payload signals first: the CRC and the counter follow from them.
-    for (int pass = 0; pass < 2; ++pass) {
+    // Payload signals first, then the counter, then the CRC (which follows from the rest).
+    for (int pass = 0; pass < 3; ++pass) {
       for (std::size_t i = 0; i < k->signal_count; ++i) {
         const drivers::SignalSpec& s = k->signals[i];
-        if (is_check_field(s.name) != (pass == 1)) continue;
+        const int rank = !is_check_field(s.name) ? 0 : (std::strcmp(s.name, "CRC") == 0 ? 2 : 1);
+        if (rank != pass) continue;
         const std::int64_t a = signal_value(rec, s);
         const std::int64_t b = signal_value(prod, s);
         if (a != b) {
@@ -141,6 +142,18 @@ void describe_difference(int bus, const hal::CanFrame& rec, const hal::CanFrame&
     d.recorded = rec.data[static_cast<std::size_t>(d.byte)];
     d.produced = prod.data[static_cast<std::size_t>(d.byte)];
   }
+}
+
+/// True when two frames of a known layout differ only in their E2E counter and CRC (what
+/// follows once one frame of the stream was missing or extra).
+bool e2e_only(int bus, const hal::CanFrame& rec, const hal::CanFrame& prod) {
+  const KnownFrame* k = find_known(bus, rec);
+  if (k == nullptr || rec.len != prod.len || rec.flags != prod.flags) return false;
+  for (std::size_t i = 0; i < k->signal_count; ++i) {
+    const drivers::SignalSpec& s = k->signals[i];
+    if (!is_check_field(s.name) && signal_value(rec, s) != signal_value(prod, s)) return false;
+  }
+  return true;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -234,6 +247,10 @@ class Comparator {
       }
       ++r_.total.differing;
       ++bc.differing;
+      if (e2e_only(rec.bus, rec.frame, prod.frame)) {
+        ++r_.total.differing_e2e_only;
+        ++bc.differing_e2e_only;
+      }
       if (r_.diffs.size() < max_diffs_) {
         ReplayDiff d = base(ReplayDiff::Kind::kDiffers, rec, index);
         d.t_recorded_ns = rec.t_ns;
@@ -416,26 +433,37 @@ std::int64_t floor_div(std::int64_t a, std::int64_t b) {
   return q;
 }
 
-/// The first recorded output's time, by a separate pass over the file; -1 when none.
-bool first_output_time(const std::string& path, const ReplayOptions& opt, std::int64_t& t_out,
-                       std::string& error) {
-  hal::CandumpReader reader;
-  if (!reader.open(path, reader_options(opt))) {
-    error = reader.error();
-    return false;
-  }
+/// A point of the recording firmware's tick grid, found by a first pass over the log. tcss
+/// stamps the frames it sends with the wake-up time of the tick that sent them (due time plus
+/// wake-up latency), so the phases of the outputs modulo the period cluster just after the due
+/// times: the earliest phase of the first outputs — the one after the largest circular gap —
+/// is the closest estimate of the grid. False when the log has no recorded output.
+bool output_grid(hal::CandumpReader& reader, const ReplayOptions& opt, std::int64_t& t_grid) {
+  constexpr std::size_t kOutputsUsed = 1000;
+  const std::int64_t period = opt.cycle.period_ns;
   ReplayReport scratch;
   ReplayOptions o = opt;
   o.lenient = true;  // errors are reported by the main pass
   LogSource src(reader, o, scratch);
   Rec r;
-  t_out = -1;
-  while (src.next(r)) {
-    if (r.role == FrameRole::kOutput) {
-      t_out = r.t_ns;
-      break;
+  std::int64_t ref = 0;
+  std::vector<std::int64_t> phase;
+  while (phase.size() < kOutputsUsed && src.next(r)) {
+    if (r.role != FrameRole::kOutput) continue;
+    if (phase.empty()) ref = r.t_ns;
+    phase.push_back(r.t_ns - ref - floor_div(r.t_ns - ref, period) * period);
+  }
+  if (phase.empty() || period <= 0) return false;
+  std::sort(phase.begin(), phase.end());
+  std::int64_t best_gap = phase.front() + period - phase.back();
+  std::int64_t start = phase.front();
+  for (std::size_t k = 1; k < phase.size(); ++k) {
+    if (phase[k] - phase[k - 1] > best_gap) {
+      best_gap = phase[k] - phase[k - 1];
+      start = phase[k];
     }
   }
+  t_grid = ref + start;
   return true;
 }
 
@@ -446,12 +474,17 @@ std::string bus_iface(const ReplayOptions& opt, int bus) {
   return replay_bus_name(bus);
 }
 
-int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int64_t t_first_output,
+/// `t_grid`: a due time of the recording's tick grid from its outputs, or -1 (none found).
+int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int64_t t_grid,
                  ReplayReport& rep, std::string& error) {
   const std::int64_t t_wall0 = hal::monotonic_now_ns();
   rep.mode = "lockstep";
   rep.log = reader.name();
   const std::int64_t period = opt.cycle.period_ns;
+  if (period <= 0) {
+    error = "the period must be positive";
+    return kReplayBadInput;
+  }
   rep.period_ns = period;
   LogSource src(reader, opt, rep);
   Rec peek;
@@ -463,10 +496,20 @@ int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int6
   }
   rep.t_first_ns = peek.t_ns;
   std::int64_t t0 = peek.t_ns;
-  if (opt.phase == ReplayPhase::kOffset) t0 += opt.phase_offset_ns;
-  if (opt.phase == ReplayPhase::kFirstOutput && t_first_output >= 0) {
-    // The grid through the first output, tick 0 the first grid point at or after frame 1.
-    t0 = t_first_output - floor_div(t_first_output - peek.t_ns, period) * period;
+  rep.tick_grid = "first-frame";
+  if (opt.phase == ReplayPhase::kOffset) {
+    t0 += opt.phase_offset_ns;
+    rep.tick_grid = "offset";
+  }
+  if (opt.phase == ReplayPhase::kOutputs || opt.phase == ReplayPhase::kAuto) {
+    if (t_grid >= 0) {
+      // The recording's grid; tick 0 is its first point at or after the first frame.
+      t0 = t_grid - floor_div(t_grid - peek.t_ns, period) * period;
+      rep.tick_grid = "outputs";
+    } else if (opt.phase == ReplayPhase::kOutputs) {
+      error = reader.name() + ": --tick-phase outputs needs recorded outputs; the log has none";
+      return kReplayBadInput;
+    }
   }
   rep.t_tick0_ns = t0;
 
@@ -601,52 +644,39 @@ FrameRole classify_replay_frame(int bus, const hal::CanFrame& f) noexcept {
 int replay_lockstep(const std::string& path, const ReplayOptions& opt, ReplayReport& report,
                     std::string& error) {
   report = ReplayReport{};
-  if (opt.cycle.period_ns <= 0) {
-    error = "the period must be positive";
+  std::int64_t t_grid = -1;
+  bool have_grid = false;
+  if (opt.phase == ReplayPhase::kOutputs && path == "-") {
+    error = "--tick-phase outputs reads the log twice and needs a file, not stdin";
     return kReplayBadInput;
   }
-  std::int64_t t_out = -1;
-  if (opt.phase == ReplayPhase::kFirstOutput) {
-    if (path == "-") {
-      error = "--tick-phase first-output reads the log twice and needs a file, not stdin";
-      return kReplayBadInput;
-    }
-    if (!first_output_time(path, opt, t_out, error)) return kReplayBadInput;
+  if ((opt.phase == ReplayPhase::kOutputs || opt.phase == ReplayPhase::kAuto) && path != "-") {
+    hal::CandumpReader pre;
+    if (pre.open(path, reader_options(opt))) have_grid = output_grid(pre, opt, t_grid);
   }
   hal::CandumpReader reader;
   if (!reader.open(path, reader_options(opt))) {
     error = reader.error();
     return kReplayBadInput;
   }
-  return run_lockstep(reader, opt, t_out, report, error);
+  return run_lockstep(reader, opt, have_grid ? t_grid : -1, report, error);
 }
 
 int replay_lockstep_text(std::string text, const std::string& name, const ReplayOptions& opt,
                          ReplayReport& report, std::string& error) {
   report = ReplayReport{};
-  std::int64_t t_out = -1;
-  if (opt.phase == ReplayPhase::kFirstOutput) {
+  std::int64_t t_grid = -1;
+  bool have_grid = false;
+  if (opt.phase == ReplayPhase::kOutputs || opt.phase == ReplayPhase::kAuto) {
     hal::CandumpReader pre;
-    if (pre.open_text(text, name, reader_options(opt))) {
-      ReplayReport scratch;
-      ReplayOptions o = opt;
-      o.lenient = true;
-      LogSource src(pre, o, scratch);
-      Rec r;
-      while (src.next(r)) {
-        if (r.role == FrameRole::kOutput) {
-          t_out = r.t_ns;
-          break;
-        }
-      }
-    }
+    if (pre.open_text(text, name, reader_options(opt))) have_grid = output_grid(pre, opt, t_grid);
   }
   hal::CandumpReader reader;
   if (!reader.open_text(std::move(text), name, reader_options(opt))) {
     error = reader.error();
     return kReplayBadInput;
   }
-  return run_lockstep(reader, opt, t_out, report, error);
+  return run_lockstep(reader, opt, have_grid ? t_grid : -1, report, error);
 }
 
 int replay_realtime(const std::string& path, const ReplayOptions& opt,
@@ -810,6 +840,7 @@ const char* kind_name(ReplayDiff::Kind k) {
 nlohmann::json counts_json(const ReplayCounts& c) {
   return {{"identical", c.identical},
           {"differing", c.differing},
+          {"differing_e2e_only", c.differing_e2e_only},
           {"missing", c.missing},
           {"extra", c.extra}};
 }
@@ -886,6 +917,7 @@ std::string replay_json(const ReplayReport& r) {
       {"t_first", log_time(r.t_first_ns)},
       {"t_last", log_time(r.t_last_ns)},
       {"t_tick0", log_time(r.t_tick0_ns)},
+      {"tick_grid", r.tick_grid},
       {"wall_s", r.wall_s},
       {"comparison", counts_json(r.total)},
       {"buses", buses},
@@ -923,9 +955,12 @@ std::string replay_text(const ReplayReport& r) {
   s += b;
   if (r.mode == "lockstep") {
     std::snprintf(b, sizeof b,
-                  "  ticks: %" PRIu64 " of %.3f ms from %s (log time), %.2f s of log in %.3f s\n",
+                  "  ticks: %" PRIu64
+                  " of %.3f ms from %s (log time, grid: %s), %.2f s of log in "
+                  "%.3f s\n",
                   r.ticks, static_cast<double>(r.period_ns) / 1e6, log_time(r.t_tick0_ns).c_str(),
-                  static_cast<double>(r.t_last_ns - r.t_first_ns) / 1e9, r.wall_s);
+                  r.tick_grid.c_str(), static_cast<double>(r.t_last_ns - r.t_first_ns) / 1e9,
+                  r.wall_s);
     s += b;
   } else {
     std::snprintf(b, sizeof b,
@@ -938,9 +973,10 @@ std::string replay_text(const ReplayReport& r) {
     s += b;
   }
   std::snprintf(b, sizeof b,
-                "  comparison: %" PRIu64 " identical, %" PRIu64 " differing, %" PRIu64
-                " missing, %" PRIu64 " extra\n",
-                r.total.identical, r.total.differing, r.total.missing, r.total.extra);
+                "  comparison: %" PRIu64 " identical, %" PRIu64 " differing (%" PRIu64
+                " only in counter/CRC), %" PRIu64 " missing, %" PRIu64 " extra\n",
+                r.total.identical, r.total.differing, r.total.differing_e2e_only, r.total.missing,
+                r.total.extra);
   s += b;
   for (int bus = 0; bus < kBuses; ++bus) {
     const auto ub = static_cast<std::size_t>(bus);

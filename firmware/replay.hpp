@@ -36,9 +36,10 @@ namespace tcss::firmware {
 
 /// How the tick grid is placed against the log's time.
 enum class ReplayPhase : std::uint8_t {
-  kFirstFrame,   ///< tick 0 due at the first frame's timestamp (default)
-  kFirstOutput,  ///< grid through the first recorded output (tcss's own logs: its tick times)
-  kOffset,       ///< tick 0 due at the first frame + phase_offset_ns
+  kAuto,        ///< kOutputs when the log has recorded outputs, else kFirstFrame (default)
+  kFirstFrame,  ///< tick 0 due at the first frame's timestamp
+  kOutputs,     ///< the recording firmware's own grid, from its recorded outputs' times
+  kOffset,      ///< tick 0 due at the first frame + phase_offset_ns
 };
 
 /// What a frame of the log is to the firmware.
@@ -57,7 +58,7 @@ struct ReplayOptions {
   /// Log interface name → bus index. Default: vcan0 sensor, vcan1 controller, vcan2 axes
   /// (tcss's own logs and `make run`).
   std::vector<std::pair<std::string, int>> map{{"vcan0", 0}, {"vcan1", 1}, {"vcan2", 2}};
-  ReplayPhase phase = ReplayPhase::kFirstFrame;
+  ReplayPhase phase = ReplayPhase::kAuto;
   std::int64_t phase_offset_ns = 0;
   bool lenient = false;  ///< skip and count bad lines, unknown IDs, unmapped interfaces
   hal::TimeOrder time_order = hal::TimeOrder::kGlobal;
@@ -96,8 +97,9 @@ struct ReplayDiff {
 struct ReplayCounts {
   std::uint64_t identical = 0;
   std::uint64_t differing = 0;
-  std::uint64_t missing = 0;  ///< recorded, not produced
-  std::uint64_t extra = 0;    ///< produced, not recorded
+  std::uint64_t differing_e2e_only = 0;  ///< of those: only the E2E counter and CRC differ
+  std::uint64_t missing = 0;             ///< recorded, not produced
+  std::uint64_t extra = 0;               ///< produced, not recorded
   [[nodiscard]] bool clean() const noexcept { return differing == 0 && missing == 0 && extra == 0; }
 };
 
@@ -128,6 +130,7 @@ struct ReplayReport {
   std::int64_t t_first_ns = 0;  ///< log time of the first frame
   std::int64_t t_last_ns = 0;
   std::int64_t t_tick0_ns = 0;  ///< due time of tick 0 (log time)
+  std::string tick_grid;        ///< "first-frame", "outputs" or "offset"
   double wall_s = 0.0;          ///< how long the replay took
   ReplayCounts total{};
   std::array<ReplayCounts, kBuses> per_bus{};
@@ -152,7 +155,7 @@ inline constexpr int kReplayDiffers = 1;
 inline constexpr int kReplayBadInput = 2;
 inline constexpr int kReplayFailed = 3;  ///< realtime: a bus could not be opened
 
-/// Lockstep replay of `path` ("-" for stdin only with phase kFirstFrame or kOffset). Returns
+/// Lockstep replay of `path` ("-" reads stdin: no first pass, so kAuto means kFirstFrame). Returns
 /// kReplayIdentical, kReplayDiffers or kReplayBadInput (error = "file:line:col: sentence").
 int replay_lockstep(const std::string& path, const ReplayOptions& opt, ReplayReport& report,
                     std::string& error);

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -78,11 +79,15 @@ std::size_t nth_line_with(const std::vector<std::string>& lines, const std::stri
 }
 
 TEST(Replay, LockstepRecordingReplaysToIdenticalOutputs) {
-  // GIVEN a log recorded by tcss in lockstep WHEN replayed THEN every recorded output is
-  // produced byte for byte, nothing is missing or extra, and every line is accounted for.
+  // GIVEN a log recorded by tcss in lockstep WHEN replayed with the ticks starting at the
+  // first frame THEN every recorded output is produced byte for byte, nothing is missing or
+  // extra, and every line is accounted for.
+  ReplayOptions opt;
+  opt.phase = tcss::firmware::ReplayPhase::kFirstFrame;
   ReplayReport rep;
   std::string err;
-  ASSERT_EQ(replay(recorded_text(), rep, err), kReplayIdentical) << err;
+  ASSERT_EQ(replay(recorded_text(), rep, err, opt), kReplayIdentical) << err;
+  EXPECT_EQ(rep.tick_grid, "first-frame");
   EXPECT_GT(rep.recorded_outputs, 150u);
   EXPECT_EQ(rep.total.identical, rep.recorded_outputs);
   EXPECT_EQ(rep.produced_outputs, rep.recorded_outputs);
@@ -96,16 +101,17 @@ TEST(Replay, LockstepRecordingReplaysToIdenticalOutputs) {
   EXPECT_NE(rep.firmware_faults & tcss::firmware::kFaultControllerLost, 0u);
 }
 
-TEST(Replay, FirstOutputPhaseGivesTheRecordingsOwnTickTimes) {
-  // WHEN the grid is put through the first recorded output THEN the produced outputs, written
-  // as a candump log, are the recorded output lines byte for byte, timestamps included.
+TEST(Replay, OutputGridGivesTheRecordingsOwnTickTimes) {
+  // WHEN the grid is taken from the recorded outputs (the default for logs that have them)
+  // THEN the produced outputs, written as a candump log, are the recorded output lines byte
+  // for byte, timestamps included.
   const std::string out = "/tmp/tcss_replay_out_" + std::to_string(::getpid()) + ".log";
   ReplayOptions opt;
-  opt.phase = tcss::firmware::ReplayPhase::kFirstOutput;
   opt.outputs_path = out;
   ReplayReport rep;
   std::string err;
   ASSERT_EQ(replay(recorded_text(), rep, err, opt), kReplayIdentical) << err;
+  EXPECT_EQ(rep.tick_grid, "outputs");
   std::string expected;
   for (const auto& l : split_lines(recorded_text())) {
     if (l.find(" vcan2 080##") != std::string::npos || l.find(" vcan2 081##") != std::string::npos)
@@ -121,7 +127,6 @@ TEST(Replay, GoldenMasterReplaysIdentically) {
   const std::string dir = std::string(TCSS_SOURCE_DIR) + "/tests/golden/";
   const std::string out = "/tmp/tcss_replay_golden_" + std::to_string(::getpid()) + ".log";
   ReplayOptions opt;
-  opt.phase = tcss::firmware::ReplayPhase::kFirstOutput;
   opt.outputs_path = out;
   ReplayReport rep;
   std::string err;
@@ -131,6 +136,45 @@ TEST(Replay, GoldenMasterReplaysIdentically) {
   EXPECT_GT(rep.total.identical, 400u);
   EXPECT_EQ(read_file(out), read_file(dir + "passthrough_hold.outputs.log"));
   std::remove(out.c_str());
+}
+
+// Adds `us` microseconds to a line's "(seconds.micro)" timestamp.
+std::string shifted(const std::string& line, long us) {
+  const long long sec = std::stoll(line.substr(1, 10));
+  const long long micro = std::stoll(line.substr(12, 6)) + us;
+  char ts[32];
+  std::snprintf(ts, sizeof ts, "(%010lld.%06lld)", sec + micro / 1'000'000, micro % 1'000'000);
+  return ts + line.substr(19);
+}
+
+TEST(Replay, OutputGridIsFoundUnderWakeUpJitter) {
+  // GIVEN the recording with every output stamped late by a random 0..300 µs, as a real-time
+  // recording's wake-up latency does (the first one by 290 µs, so the estimate must look past
+  // it) WHEN replayed THEN the grid is the recording's within the jitter and the outputs are
+  // identical.
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<long> jitter(0, 300);
+  auto lines = split_lines(recorded_text());
+  bool first = true;
+  long late = 0;
+  for (auto& l : lines) {
+    // Both set points of a tick carry its one wake-up time: 0x080 draws it, 0x081 follows.
+    if (l.find(" vcan2 080##") != std::string::npos) {
+      late = first ? 290 : jitter(rng);
+      first = false;
+    } else if (l.find(" vcan2 081##") == std::string::npos) {
+      continue;
+    }
+    l = shifted(l, late);
+  }
+  ReplayReport rep;
+  std::string err;
+  ASSERT_EQ(replay(join(lines), rep, err), kReplayIdentical) << err;
+  EXPECT_EQ(rep.tick_grid, "outputs");
+  const std::int64_t due0 = 1'004'000'000;  // the rig's first tick
+  EXPECT_GE(rep.t_tick0_ns, due0);
+  EXPECT_LE(rep.t_tick0_ns, due0 + 300'000);
+  EXPECT_EQ(rep.total.identical, rep.recorded_outputs);
 }
 
 TEST(Replay, AChangedOutputIsReportedWithTickIdAndField) {
@@ -149,6 +193,7 @@ TEST(Replay, AChangedOutputIsReportedWithTickIdAndField) {
   std::string err;
   ASSERT_EQ(replay(join(lines), rep, err), kReplayDiffers) << err;
   EXPECT_EQ(rep.total.differing, 1u);
+  EXPECT_EQ(rep.total.differing_e2e_only, 0u);
   EXPECT_EQ(rep.total.missing, 0u);
   EXPECT_EQ(rep.total.extra, 0u);
   EXPECT_EQ(rep.total.identical, rep.recorded_outputs - 1);
@@ -166,6 +211,24 @@ TEST(Replay, AChangedOutputIsReportedWithTickIdAndField) {
   const std::string text = tcss::firmware::replay_text(rep);
   EXPECT_NE(text.find("tick 20"), std::string::npos) << text;
   EXPECT_NE(text.find("field Q2"), std::string::npos) << text;
+}
+
+TEST(Replay, ACounterOnlyDifferenceIsNamedAndCountedAsE2eOnly) {
+  // A recorded output whose E2E counter differs (as after a lost frame in the recording) is
+  // differing, field Counter, and counted among those differing only in counter/CRC.
+  auto lines = split_lines(recorded_text());
+  const std::size_t i = nth_line_with(lines, " vcan2 080##", 5);
+  std::string& l = lines[i];
+  const std::size_t counter_hi = l.find("##") + 3 + 2 * 2;  // byte 2, high nibble
+  l[counter_hi] = l[counter_hi] == 'F' ? 'E' : 'F';
+  ReplayReport rep;
+  std::string err;
+  ASSERT_EQ(replay(join(lines), rep, err), kReplayDiffers) << err;
+  EXPECT_EQ(rep.total.differing, 1u);
+  EXPECT_EQ(rep.total.differing_e2e_only, 1u);
+  ASSERT_FALSE(rep.diffs.empty());
+  EXPECT_EQ(rep.diffs[0].field, "Counter");
+  EXPECT_EQ(rep.diffs[0].tick, 5);
 }
 
 TEST(Replay, MissingAndExtraOutputsAreCounted) {
