@@ -184,6 +184,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "tcss-replay: %s\n", error.c_str());
   }
   if (rc == firmware::kReplayFailed) return rc;
+  if (rc == firmware::kReplayBadInput) {
+    report.bad_input = true;
+    if (report.mode.empty()) report.mode = realtime ? "realtime" : "lockstep";
+    if (report.log.empty()) report.log = log_path;
+  }
   // A summary also for bad input: the lines read up to the error.
   if (!json_path.empty()) {
     std::ofstream out(json_path);

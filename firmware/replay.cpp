@@ -897,7 +897,7 @@ std::string replay_json(const ReplayReport& r) {
   json j = {
       {"mode", r.mode},
       {"log", r.log},
-      {"result", r.identical() ? "identical" : "differs"},
+      {"result", r.bad_input ? "bad_input" : (r.identical() ? "identical" : "differs")},
       {"lines",
        {{"read", r.read.lines_read},
         {"used", r.lines_used()},
@@ -940,7 +940,8 @@ std::string replay_text(const ReplayReport& r) {
   std::string s;
   char b[512];
   std::snprintf(b, sizeof b, "replay (%s) of %s: %s\n", r.mode.c_str(), r.log.c_str(),
-                r.identical() ? "outputs IDENTICAL" : "outputs DIFFER");
+                r.bad_input ? "stopped at bad input"
+                            : (r.identical() ? "outputs IDENTICAL" : "outputs DIFFER"));
   s += b;
   std::snprintf(b, sizeof b,
                 "  lines: %" PRIu64 " read, %" PRIu64 " used, %" PRIu64 " skipped (%" PRIu64

@@ -110,7 +110,8 @@ struct ReplayLateness {
 };
 
 struct ReplayReport {
-  std::string mode;  ///< "lockstep" or "realtime"
+  std::string mode;        ///< "lockstep" or "realtime"
+  bool bad_input = false;  ///< the replay stopped at bad input (the counts are up to there)
   std::string log;
   hal::CandumpReadStats read{};  ///< the reader's counts (lines read, skipped per reason)
   std::vector<std::string> interfaces;

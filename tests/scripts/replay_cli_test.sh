@@ -53,8 +53,14 @@ PY
 
 # 2: bad lines with file:line; --lenient skips and counts them.
 { head -n 20 "$golden"; echo "(0000000001.090000) vcan1 100##0XYZ"; tail -n +21 "$golden"; } > "$work/bad.log"
-expect_rc 2 $replay "$work/bad.log"
+expect_rc 2 $replay "$work/bad.log" --json "$work/bad.json"
 grep -q "bad.log:21:" "$work/err"
+grep -q "stopped at bad input" "$work/out"
+/usr/bin/python3 - "$work/bad.json" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["result"] == "bad_input" and j["lines"]["read"] == 21, j["lines"]
+PY
 expect_rc 0 $replay "$work/bad.log" --lenient --json "$work/lenient.json"
 /usr/bin/python3 - "$work/lenient.json" <<'PY'
 import json, sys
