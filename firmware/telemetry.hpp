@@ -70,6 +70,30 @@ struct SensingRecord {
   std::array<BoardRecord, kTelemetryBoards> boards{};
 };
 
+/// The phases of the tick in their fixed order (docs/architecture.md), for per-phase timing.
+/// The setpoints phase includes sending (set points are sent as they are made).
+enum TickPhase : int {
+  kPhaseInputs,
+  kPhaseLinks,
+  kPhaseSense,
+  kPhaseSupervise,
+  kPhaseSetpoints,
+  kPhaseTelemetry
+};
+inline constexpr int kTickPhases = 6;
+[[nodiscard]] constexpr const char* tick_phase_name(int p) noexcept {
+  constexpr const char* kNames[kTickPhases] = {"inputs",    "links",     "sense",
+                                               "supervise", "setpoints", "telemetry"};
+  return p >= 0 && p < kTickPhases ? kNames[p] : "unknown";
+}
+
+/// Time spent in each phase of one tick: wall time on the cycle's clock (0 on a fake clock)
+/// and, when CycleConfig::phase_cpu_time is set, the control thread's CPU time (else 0).
+struct PhaseTimes {
+  std::array<std::int32_t, kTickPhases> wall_ns{};
+  std::array<std::int32_t, kTickPhases> cpu_ns{};
+};
+
 struct CycleRecord {
   std::uint64_t tick = 0;
   std::int64_t t_due_ns = 0;
@@ -88,6 +112,7 @@ struct CycleRecord {
   std::uint16_t hold_frames = 0;          ///< this tick
   std::array<BusCounters, kBuses> bus{};  ///< cumulative
   SensingRecord sensing{};
+  PhaseTimes phases{};  ///< this tick
 };
 
 /// Ring between the control task (producer) and the telemetry task (consumer).

@@ -32,6 +32,10 @@ foreach(src IN LISTS TCSS_SCRIPT_TESTS)
   add_test(NAME ${name} COMMAND bash ${src} ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
   set_tests_properties(${name} PROPERTIES LABELS script TIMEOUT 900)
 endforeach()
+# The jitter report loads the machine (stress-ng) and measures latency: it runs alone.
+if(TEST jitter_test)
+  set_tests_properties(jitter_test PROPERTIES RUN_SERIAL TRUE)
+endif()
 add_subdirectory(vm)
 
 # Small helper executables the script tests drive (build/bin/<name>), one per tests/tools/*.cpp.
@@ -39,5 +43,6 @@ file(GLOB TCSS_TEST_TOOLS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.
 foreach(src IN LISTS TCSS_TEST_TOOLS)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
   target_link_libraries(${name} PRIVATE ${TCSS_TEST_LIBS})
 endforeach()
