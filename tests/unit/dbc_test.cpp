@@ -64,6 +64,9 @@ std::vector<CodeFrame> code_frames() {
   for (const auto& f : controller::kFrames) {
     v.push_back({f, kJointFrameSignals, std::size(kJointFrameSignals)});
   }
+  for (const auto& f : controller::kProtocolFrames) {
+    v.push_back({f, controller::kProtocolSignals, std::size(controller::kProtocolSignals)});
+  }
   for (const auto& f : axes::kFrames) {
     v.push_back({f, kJointFrameSignals, std::size(kJointFrameSignals)});
   }
