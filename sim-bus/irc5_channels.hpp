@@ -39,6 +39,14 @@ enum class ChannelStatus : std::int32_t {
   kMalformed = 3,  ///< request unreadable (bad constType, unknown instruction)
 };
 
+/// value6 of a kPoll request: the client's path state, as the thesis's routine tells it by
+/// pollingCall / stopCall (Fig. 4.8). tcss relaxes skill constraints only once the client
+/// reports the path stopped (docs/protocol.md). Other requests leave value6 at 0.
+enum class PollPhase : std::int32_t {
+  kRunning = 0,  ///< path running (pollingCall)
+  kStopped = 1,  ///< StopMove done, path stored and stopped (stopCall)
+};
+
 /// One message from the main computer.
 struct ChannelMessage {
   ChannelInstruction instruction = ChannelInstruction::kNone;

@@ -1,0 +1,183 @@
+// The external computer's side of the communication protocol of thesis chapter 4 (section 4.3,
+// Figs. 4.4-4.9): the server that answers the main computer's requests for activation
+// (Fig. 4.6), skill transition (Fig. 4.7), polling for suspension and resumption (Fig. 4.8)
+// and deactivation (Fig. 4.9). One state machine per arm; each talks to its arm's constraint
+// state machine (control/constraints.hpp, section 3.3) only through a SkillPort.
+//
+// Pure: no I/O, no clock; time comes in as t_ns. Stepped once per 4 ms tick with the requests
+// decoded in that tick; every request gets exactly one answer in the same step. The client
+// (the IRC5's 10 Hz routine, Fig. 4.5) repeats a request until its answer says done
+// (value5 = 1), so every request is idempotent: a repeat after a lost answer gets the same
+// answer again. docs/protocol.md has the tables of state x request -> answer, state.
+//
+// How to wire it into the control cycle (firmware/control_cycle.*), in each tick:
+//   1. feed the controller bus's frames to ControllerLink::on_frame (requests are queued in
+//      link.protocol());
+//   2. step each arm's ConstraintStateMachine, with CsmInput::skill_stopped taken from that
+//      arm's SkillPort (set_path_stopped), and keep the CsmOutput for the port;
+//   3. ProtocolServer::step(t_ns, link.protocol().requests(), link.protocol().pending(),
+//      answers, ProtocolRx::kMaxPerTick);
+//   4. for each answer: link.protocol().make_answer(answer, frame) and send the frame on the
+//      controller bus (a full bus drops the answer; the client asks again);
+//   5. link.protocol().clear_tick();
+//   6. give faults(arm) != 0 to the safety supervisor (a controlled stop of that arm).
+// CsmSkillPort below is the SkillPort over a ConstraintStateMachine: it forwards
+// activate/transition/deactivate, answers state() from the CSM, suspend_request() and
+// returns_active() from the last CsmOutput (on_step), and latches set_path_stopped() for the
+// next CsmInput::skill_stopped.
+// The server needs two ticks between accepting a transition or deactivation and reporting it
+// done, so the CSM has stepped at least once with the new request whichever order 2 and 3 run.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "control/constraints.hpp"
+#include "drivers/controller/protocol_frames.hpp"
+
+namespace tcss::firmware {
+
+/// What the protocol server asks of one arm's constraint state machine.
+class SkillPort {
+ public:
+  virtual ~SkillPort() = default;
+  /// Activation with the first skill's selection vectors (ConstraintStateMachine::activate).
+  virtual void activate(const control::SelectionVectors& skill) noexcept = 0;
+  /// Skill transition (ConstraintStateMachine::transition): false when refused, i.e. the danger
+  /// level is at CDF_high or the skill is suspended (section 4.4.3).
+  [[nodiscard]] virtual bool transition(const control::SelectionVectors& next) noexcept = 0;
+  /// Deactivation (ConstraintStateMachine::deactivate): enforce all, return, then idle.
+  virtual void deactivate() noexcept = 0;
+  [[nodiscard]] virtual control::CsmState state() const noexcept = 0;
+  /// CsmOutput::suspend_request of the last step: the path must stop / stay stopped.
+  [[nodiscard]] virtual bool suspend_request() const noexcept = 0;
+  /// True while any return trajectory of the arm is active (any CsmOutput::rs of the last step).
+  [[nodiscard]] virtual bool returns_active() const noexcept = 0;
+  /// The client's path state as its polls report it (feeds CsmInput::skill_stopped).
+  virtual void set_path_stopped(bool stopped) noexcept = 0;
+};
+
+/// A SkillPort over one arm's ConstraintStateMachine. The cycle calls on_step() with each
+/// CsmOutput and takes CsmInput::skill_stopped from path_stopped().
+class CsmSkillPort final : public SkillPort {
+ public:
+  explicit CsmSkillPort(control::ConstraintStateMachine& csm) noexcept : csm_(csm) {}
+  void activate(const control::SelectionVectors& skill) noexcept override {
+    csm_.activate(skill);
+  }
+  [[nodiscard]] bool transition(const control::SelectionVectors& next) noexcept override {
+    return csm_.transition(next);
+  }
+  void deactivate() noexcept override { csm_.deactivate(); }
+  [[nodiscard]] control::CsmState state() const noexcept override { return csm_.state(); }
+  [[nodiscard]] bool suspend_request() const noexcept override { return suspend_request_; }
+  [[nodiscard]] bool returns_active() const noexcept override { return returns_active_; }
+  void set_path_stopped(bool stopped) noexcept override { path_stopped_ = stopped; }
+
+  /// @rt_safe Records the CSM's output of this tick.
+  void on_step(const control::CsmOutput& out) noexcept {
+    suspend_request_ = out.suspend_request;
+    returns_active_ = false;
+    for (bool r : out.rs)
+      returns_active_ = returns_active_ || r;
+  }
+  [[nodiscard]] bool path_stopped() const noexcept { return path_stopped_; }
+
+ private:
+  control::ConstraintStateMachine& csm_;
+  bool suspend_request_ = false;
+  bool returns_active_ = false;
+  bool path_stopped_ = false;
+};
+
+/// The protocol state of one arm (value1 of every answer).
+enum class ProtocolState : std::uint8_t {
+  kInactive = 0,       ///< CSM idle: set points pass through (section 4.4.2)
+  kActive = 1,         ///< a skill is executing (or suspended: see the CSM state in value2)
+  kTransitioning = 2,  ///< transition accepted, return trajectories running (Fig. 4.7)
+  kDeactivating = 3,   ///< deactivation accepted, return trajectories running (Fig. 4.9)
+};
+
+/// Why a request was refused or malformed (value3 of an answer; 0 otherwise).
+enum class ProtocolReason : std::int32_t {
+  kNone = 0,
+  kNotActive = 1,       ///< transition or poll while inactive
+  kAlreadyActive = 2,   ///< activation while active with another skill
+  kSkillRefused = 3,    ///< the CSM refused the transition (CDF >= CDF_high or suspended)
+  kBusy = 4,            ///< another transition or a deactivation is in progress
+  kBadConstType = 5,    ///< string1 is not a constType (value4: ConstTypeError, see below)
+  kBadInstruction = 6,  ///< Instruction kNone
+  kBadPollPhase = 7,    ///< value6 of a poll neither 0 (running) nor 1 (stopped)
+};
+
+/// Fault bits of one arm (faults()); the supervisor decides the reaction (controlled stop).
+enum ProtocolFault : std::uint8_t {
+  /// No request from the client for poll_timeout_ns while the arm is not inactive: the client
+  /// stopped polling, so it can no longer be told to stop its path.
+  kFaultPollTimeout = 1u << 0,
+  /// A transition or deactivation not done within completion_timeout_ns.
+  kFaultCompletionTimeout = 1u << 1,
+};
+
+struct ProtocolServerConfig {
+  /// 5 poll periods of the client's 100 ms routine (section 4.5).
+  std::int64_t poll_timeout_ns = 500'000'000;
+  /// Return trajectories of a transition or deactivation must finish in this time.
+  std::int64_t completion_timeout_ns = 10'000'000'000;
+};
+
+struct ProtocolServerCounters {
+  std::uint64_t requests = 0;
+  std::uint64_t answers_dropped = 0;  ///< answers beyond the caller's capacity
+  std::uint64_t refused = 0;
+  std::uint64_t malformed = 0;
+  std::uint64_t poll_timeouts = 0;        ///< times kFaultPollTimeout was raised
+  std::uint64_t completion_timeouts = 0;  ///< times kFaultCompletionTimeout was raised
+};
+
+/// Both arms' protocol state machines.
+class ProtocolServer {
+ public:
+  ProtocolServer(SkillPort& left, SkillPort& right, ProtocolServerConfig config = {}) noexcept;
+
+  /// @rt_safe One tick: first the time-driven transitions (done, timeouts), then the requests
+  /// in order, one answer each into answers[0..capacity). Returns the number of answers.
+  int step(std::int64_t t_ns, const drivers::controller::ProtocolMessage* requests, int count,
+           drivers::controller::ProtocolMessage* answers, int capacity) noexcept;
+
+  [[nodiscard]] ProtocolState state(int arm) const noexcept { return arms_[arm].state; }
+  /// ProtocolFault bits; cleared by the next request of that arm (poll timeout) or when the
+  /// pending operation completes (completion timeout). The supervisor latches its reaction.
+  [[nodiscard]] std::uint8_t faults(int arm) const noexcept { return arms_[arm].faults; }
+  [[nodiscard]] const ProtocolServerCounters& counters() const noexcept { return counters_; }
+
+ private:
+  struct Arm {
+    SkillPort* port = nullptr;
+    ProtocolState state = ProtocolState::kInactive;
+    std::uint8_t faults = 0;
+    std::int64_t last_request_ns = 0;
+    std::int64_t accepted_ns = 0;   ///< when the pending transition / deactivation began
+    std::uint64_t accepted_tick = 0;
+    /// constType of the current skill, and of the pending transition.
+    std::array<char, drivers::controller::kProtocolStringBytes> skill{};
+    std::array<char, drivers::controller::kProtocolStringBytes> pending{};
+    /// The last request handled was a transition to `skill` that completed: a repeat of it
+    /// (its answer was lost) is answered done.
+    bool transition_done = false;
+  };
+
+  void advance(Arm& a, std::int64_t t_ns) noexcept;
+  void handle(Arm& a, const drivers::controller::ProtocolMessage& req, std::int64_t t_ns,
+              drivers::controller::ProtocolMessage& ans) noexcept;
+
+  std::array<Arm, drivers::controller::kProtocolArms> arms_{};
+  ProtocolServerConfig config_;
+  ProtocolServerCounters counters_{};
+  std::uint64_t tick_ = 0;
+};
+
+/// A short name for a state (static storage).
+[[nodiscard]] const char* to_string(ProtocolState s) noexcept;
+
+}  // namespace tcss::firmware
