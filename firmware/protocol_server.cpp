@@ -89,9 +89,9 @@ void ProtocolServer::handle(Arm& a, const ProtocolMessage& req, std::int64_t t_n
   auto parse = [&]() {
     const control::ConstTypeResult r = control::parse_const_type(view(req.string1), sv);
     if (r.error == control::ConstTypeError::kOk) return true;
-    malformed(ProtocolReason::kBadConstType,
-              r.error == control::ConstTypeError::kWrongLength ? "constType length"
-                                                               : "constType char");
+    malformed(ProtocolReason::kBadConstType, r.error == control::ConstTypeError::kWrongLength
+                                                 ? "constType length"
+                                                 : "constType char");
     detail = r.index;
     return false;
   };

@@ -62,9 +62,7 @@ class SkillPort {
 class CsmSkillPort final : public SkillPort {
  public:
   explicit CsmSkillPort(control::ConstraintStateMachine& csm) noexcept : csm_(csm) {}
-  void activate(const control::SelectionVectors& skill) noexcept override {
-    csm_.activate(skill);
-  }
+  void activate(const control::SelectionVectors& skill) noexcept override { csm_.activate(skill); }
   [[nodiscard]] bool transition(const control::SelectionVectors& next) noexcept override {
     return csm_.transition(next);
   }
@@ -157,7 +155,7 @@ class ProtocolServer {
     ProtocolState state = ProtocolState::kInactive;
     std::uint8_t faults = 0;
     std::int64_t last_request_ns = 0;
-    std::int64_t accepted_ns = 0;   ///< when the pending transition / deactivation began
+    std::int64_t accepted_ns = 0;  ///< when the pending transition / deactivation began
     std::uint64_t accepted_tick = 0;
     /// constType of the current skill, and of the pending transition.
     std::array<char, drivers::controller::kProtocolStringBytes> skill{};

@@ -24,15 +24,15 @@ namespace tcss::sim {
 
 struct Irc5CanCounters {
   std::uint64_t requests_sent = 0;
-  std::uint64_t send_full = 0;       ///< bus queue full: not sent, the routine retries
-  std::uint64_t send_errors = 0;     ///< bus error
-  std::uint64_t encode_errors = 0;   ///< a message that does not encode (string without NUL)
-  std::uint64_t answers = 0;         ///< answers accepted (for the last request of their arm)
-  std::uint64_t stale_answers = 0;   ///< answers to an earlier request
-  std::uint64_t bad_frames = 0;      ///< answers failing length, CRC, arm, string checks
-  std::uint64_t duplicates = 0;      ///< answer counter repeated
-  std::uint64_t frames_lost = 0;     ///< answers missing according to their counter
-  std::uint64_t other_frames = 0;    ///< frames that are not protocol answers
+  std::uint64_t send_full = 0;      ///< bus queue full: not sent, the routine retries
+  std::uint64_t send_errors = 0;    ///< bus error
+  std::uint64_t encode_errors = 0;  ///< a message that does not encode (string without NUL)
+  std::uint64_t answers = 0;        ///< answers accepted (for the last request of their arm)
+  std::uint64_t stale_answers = 0;  ///< answers to an earlier request
+  std::uint64_t bad_frames = 0;     ///< answers failing length, CRC, arm, string checks
+  std::uint64_t duplicates = 0;     ///< answer counter repeated
+  std::uint64_t frames_lost = 0;    ///< answers missing according to their counter
+  std::uint64_t other_frames = 0;   ///< frames that are not protocol answers
 };
 
 class Irc5CanChannels {

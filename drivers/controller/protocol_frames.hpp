@@ -108,10 +108,10 @@ inline constexpr int kString1Offset = 30;
 inline constexpr int kString2Offset = 47;
 
 inline constexpr FrameSpec kProtocolFrames[] = {
-    {"ProtoRequestL", kRequestLeftId, kProtocolFrameLen, true, BusId::kController,
-     "MainComputer", kRequestLeftDataId, 0},
-    {"ProtoRequestR", kRequestRightId, kProtocolFrameLen, true, BusId::kController,
-     "MainComputer", kRequestRightDataId, 0},
+    {"ProtoRequestL", kRequestLeftId, kProtocolFrameLen, true, BusId::kController, "MainComputer",
+     kRequestLeftDataId, 0},
+    {"ProtoRequestR", kRequestRightId, kProtocolFrameLen, true, BusId::kController, "MainComputer",
+     kRequestRightDataId, 0},
     {"ProtoAnswerL", kAnswerLeftId, kProtocolFrameLen, true, BusId::kController, "TCSS",
      kAnswerLeftDataId, 0},
     {"ProtoAnswerR", kAnswerRightId, kProtocolFrameLen, true, BusId::kController, "TCSS",

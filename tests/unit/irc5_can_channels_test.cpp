@@ -61,9 +61,8 @@ struct Bench {
     while (tcss_bus->try_receive(f) == hal::IoResult::kOk)
       (void)link.on_frame(f);
     std::array<pc::ProtocolMessage, pc::ProtocolRx::kMaxPerTick> answers;
-    const int n = server.step(clock.now_ns(), link.protocol().requests(),
-                              link.protocol().pending(), answers.data(),
-                              static_cast<int>(answers.size()));
+    const int n = server.step(clock.now_ns(), link.protocol().requests(), link.protocol().pending(),
+                              answers.data(), static_cast<int>(answers.size()));
     for (int i = 0; i < n; ++i) {
       hal::CanFrame out;
       ASSERT_TRUE(link.protocol().make_answer(answers[i], out));
@@ -87,7 +86,9 @@ struct Bench {
   }
 };
 
-int v5(const sim::ChannelAnswer& a) { return a.value[sim::kValue5]; }
+int v5(const sim::ChannelAnswer& a) {
+  return a.value[sim::kValue5];
+}
 sim::ChannelStatus st(const sim::ChannelAnswer& a) {
   return static_cast<sim::ChannelStatus>(a.value[sim::kValue6]);
 }
@@ -154,7 +155,7 @@ TEST(Irc5CanChannels, NothingReceivedBeforeTheAnswerArrives) {
   b.tcss_tick();
   const sim::ChannelAnswer a = b.irc5.arm(0).receive(0);
   ASSERT_TRUE(a.received);
-  EXPECT_EQ(st(a), sim::ChannelStatus::kRefused);  // poll while inactive
+  EXPECT_EQ(st(a), sim::ChannelStatus::kRefused);   // poll while inactive
   EXPECT_FALSE(b.irc5.arm(1).receive(0).received);  // the other arm asked nothing
 }
 

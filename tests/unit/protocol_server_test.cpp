@@ -88,9 +88,15 @@ struct Rig {
   }
 };
 
-ProtocolStatus status(const ProtocolMessage& a) { return static_cast<ProtocolStatus>(a.value[5]); }
-int value5(const ProtocolMessage& a) { return a.value[4]; }
-ProtocolReason reason(const ProtocolMessage& a) { return static_cast<ProtocolReason>(a.value[2]); }
+ProtocolStatus status(const ProtocolMessage& a) {
+  return static_cast<ProtocolStatus>(a.value[5]);
+}
+int value5(const ProtocolMessage& a) {
+  return a.value[4];
+}
+ProtocolReason reason(const ProtocolMessage& a) {
+  return static_cast<ProtocolReason>(a.value[2]);
+}
 
 TEST(ProtocolServer, ActivationAnswersDoneAndRepeatsAreIdempotent) {
   Rig r;
@@ -240,8 +246,7 @@ TEST(ProtocolServer, EveryRequestThatDoesNotFitTheStateIsRefused) {
 
   ASSERT_EQ(value5(r.ask(0, ProtocolInstruction::kActivate, "222111")), 1);
   r.left.returns = true;
-  ASSERT_EQ(status(r.ask(0, ProtocolInstruction::kTransition, "222331")),
-            ProtocolStatus::kPending);
+  ASSERT_EQ(status(r.ask(0, ProtocolInstruction::kTransition, "222331")), ProtocolStatus::kPending);
   // Transitioning: another transition, or an activation, is busy.
   a = r.ask(0, ProtocolInstruction::kTransition, "333333");
   EXPECT_EQ(reason(a), ProtocolReason::kBusy);
@@ -380,8 +385,7 @@ TEST(ProtocolServer, DeactivationDuringATransitionAbandonsIt) {
   Rig r;
   ASSERT_EQ(value5(r.ask(0, ProtocolInstruction::kActivate, "222111")), 1);
   r.left.returns = true;
-  ASSERT_EQ(status(r.ask(0, ProtocolInstruction::kTransition, "222331")),
-            ProtocolStatus::kPending);
+  ASSERT_EQ(status(r.ask(0, ProtocolInstruction::kTransition, "222331")), ProtocolStatus::kPending);
   EXPECT_EQ(status(r.ask(0, ProtocolInstruction::kDeactivate)), ProtocolStatus::kPending);
   EXPECT_EQ(r.server.state(0), ProtocolState::kDeactivating);
   r.left.csm = control::CsmState::kIdle;
@@ -425,8 +429,7 @@ TEST(ProtocolServer, ReturnsThatNeverFinishAreAFault) {
   Rig r;
   ASSERT_EQ(value5(r.ask(0, ProtocolInstruction::kActivate, "222111")), 1);
   r.left.returns = true;
-  ASSERT_EQ(status(r.ask(0, ProtocolInstruction::kTransition, "222331")),
-            ProtocolStatus::kPending);
+  ASSERT_EQ(status(r.ask(0, ProtocolInstruction::kTransition, "222331")), ProtocolStatus::kPending);
   // The client keeps asking every 100 ms for 10 s: no poll timeout, but a completion timeout.
   for (int k = 0; k < 100; ++k) {
     r.ticks(24);
