@@ -1,6 +1,5 @@
 #include "firmware/protocol_server.hpp"
 
-#include <cstring>
 #include <string_view>
 
 namespace tcss::firmware {
@@ -15,12 +14,25 @@ using String = std::array<char, kProtocolStringBytes>;
 /// Ticks between accepting a transition / deactivation and reporting it done (header).
 constexpr std::uint64_t kMinTicksToDone = 2;
 
-bool same(const String& a, const String& b) noexcept {
-  return std::memcmp(a.data(), b.data(), a.size()) == 0;
+/// The text of a field, up to its first NUL (or the whole field: never reads past it).
+std::string_view view(const String& s) noexcept {
+  std::size_t n = 0;
+  while (n < s.size() && s[n] != '\0')
+    ++n;
+  return std::string_view(s.data(), n);
 }
 
-std::string_view view(const String& s) noexcept {
-  return std::string_view(s.data(), std::strlen(s.data()));
+bool same(const String& a, const String& b) noexcept {
+  return view(a) == view(b);
+}
+
+/// A NUL-padded copy (what the wire requires), at most kProtocolStringChars characters.
+String canonical(const String& s) noexcept {
+  String out{};
+  const std::string_view v = view(s);
+  for (std::size_t i = 0; i < v.size() && i + 1 < out.size(); ++i)
+    out[i] = v[i];
+  return out;
 }
 
 }  // namespace
@@ -106,7 +118,7 @@ void ProtocolServer::handle(Arm& a, const ProtocolMessage& req, std::int64_t t_n
       if (a.state == ProtocolState::kInactive) {
         a.port->activate(sv);
         a.state = ProtocolState::kActive;
-        a.skill = req.string1;
+        a.skill = canonical(req.string1);
         done = a.port->state() != control::CsmState::kIdle;
         status = done ? ProtocolStatus::kOk : ProtocolStatus::kPending;
       } else if (a.state == ProtocolState::kActive && same(a.skill, req.string1)) {
@@ -130,7 +142,7 @@ void ProtocolServer::handle(Arm& a, const ProtocolMessage& req, std::int64_t t_n
           done = true;  // a repeat after the done answer was lost
         } else if (a.port->transition(sv)) {
           a.state = ProtocolState::kTransitioning;
-          a.pending = req.string1;
+          a.pending = canonical(req.string1);
           a.accepted_ns = t_ns;
           a.accepted_tick = tick_;
           a.transition_done = false;
