@@ -8,6 +8,7 @@
 #include <map>
 #include <string>
 
+#include "alloc_counter.hpp"
 #include "drivers/controller/controller_link.hpp"
 #include "drivers/e2e/e2e.hpp"
 
@@ -259,6 +260,30 @@ TEST(ProtocolRx, AnswersGetTheLinksOwnCounterPerArm) {
   EXPECT_EQ(f.data[2], 0);
   a.arm = 3;
   EXPECT_FALSE(rx.make_answer(a, f));
+}
+
+TEST(ProtocolRx, ReceiveAndAnswerPathsAllocateNothing) {
+  ControllerLink link;
+  CanFrame frames[4];
+  for (int i = 0; i < 4; ++i) {
+    ProtocolMessage m = request(static_cast<std::uint8_t>(i % 2), ProtocolInstruction::kPoll, "");
+    m.counter = static_cast<std::uint8_t>(i / 2);
+    frames[i] = encoded(m);
+  }
+  frames[3].data[7] ^= 1;  // one bad frame per round
+  CanFrame out;
+  ProtocolMessage d;
+  const std::size_t before = tcss::test::alloc_count();
+  for (int k = 0; k < 2000; ++k) {
+    for (const CanFrame& f : frames)
+      (void)link.on_frame(f);
+    for (int i = 0; i < link.protocol().pending(); ++i)
+      (void)link.protocol().make_answer(link.protocol().requests()[i], out);
+    (void)decode_answer(out, d);
+    link.protocol().clear_tick();
+  }
+  EXPECT_EQ(tcss::test::alloc_count() - before, 0u);
+  EXPECT_GT(link.protocol().counters().crc_errors, 0u);
 }
 
 }  // namespace
