@@ -1,0 +1,60 @@
+#include "sim/irc5_fake_server.hpp"
+
+namespace tcss::sim {
+
+namespace {
+bool in_any(const std::vector<TimeWindow>& ws, std::int64_t t) noexcept {
+  for (const TimeWindow& w : ws)
+    if (w.contains(t)) return true;
+  return false;
+}
+bool same_request(const ChannelMessage& a, const ChannelMessage& b) noexcept {
+  return a.instruction == b.instruction && a.value == b.value && a.string1 == b.string1 &&
+         a.string2 == b.string2;
+}
+}  // namespace
+
+bool CooperativeFakeServer::send(const ChannelMessage& m, std::int64_t t_ns) noexcept {
+  if (log_.size() < log_.capacity()) log_.push_back(ServerLogEntry{t_ns, m});
+  if (m.instruction != ChannelInstruction::kPoll) {
+    repeats_ = same_request(m, last_) ? repeats_ + 1 : 0;
+    last_ = m;
+  }
+  ChannelAnswer a;
+  a.received = true;
+  a.instruction = m.instruction;
+  a.value = m.value;
+  a.string1 = m.string1;
+  a.string2 = m.string2;
+  a.value[kValue6] = static_cast<std::int32_t>(ChannelStatus::kOk);
+  switch (m.instruction) {
+    case ChannelInstruction::kActivate:
+    case ChannelInstruction::kTransition:
+    case ChannelInstruction::kDeactivate:
+      if (repeats_ < script_.pending_answers) {
+        a.value[kValue5] = 0;
+        a.value[kValue6] = static_cast<std::int32_t>(ChannelStatus::kPending);
+      } else {
+        a.value[kValue5] = 1;
+      }
+      break;
+    case ChannelInstruction::kPoll:
+      a.value[kValue5] = in_any(script_.stop_polls, t_ns) ? 1 : 0;
+      break;
+    case ChannelInstruction::kNone:
+      a.value[kValue5] = 0;
+      a.value[kValue6] = static_cast<std::int32_t>(ChannelStatus::kMalformed);
+      break;
+  }
+  answer_ = a;
+  return true;
+}
+
+ChannelAnswer CooperativeFakeServer::receive(std::int64_t t_ns) noexcept {
+  ChannelAnswer a = answer_;
+  answer_ = ChannelAnswer{};
+  if (in_any(script_.lost, t_ns)) a.received = false;
+  return a;
+}
+
+}  // namespace tcss::sim
