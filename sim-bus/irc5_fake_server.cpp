@@ -16,9 +16,12 @@ bool same_request(const ChannelMessage& a, const ChannelMessage& b) noexcept {
 
 bool CooperativeFakeServer::send(const ChannelMessage& m, std::int64_t t_ns) noexcept {
   if (log_.size() < log_.capacity()) log_.push_back(ServerLogEntry{t_ns, m});
+  int repeats = 0;
   if (m.instruction != ChannelInstruction::kPoll) {
-    repeats_ = same_request(m, last_) ? repeats_ + 1 : 0;
-    last_ = m;
+    const auto arm = static_cast<std::size_t>(m.value[0] == 1 ? 1 : 0);
+    repeats_[arm] = same_request(m, last_[arm]) ? repeats_[arm] + 1 : 0;
+    last_[arm] = m;
+    repeats = repeats_[arm];
   }
   ChannelAnswer a;
   a.received = true;
@@ -31,7 +34,7 @@ bool CooperativeFakeServer::send(const ChannelMessage& m, std::int64_t t_ns) noe
     case ChannelInstruction::kActivate:
     case ChannelInstruction::kTransition:
     case ChannelInstruction::kDeactivate:
-      if (repeats_ < script_.pending_answers) {
+      if (repeats < script_.pending_answers) {
         a.value[kValue5] = 0;
         a.value[kValue6] = static_cast<std::int32_t>(ChannelStatus::kPending);
       } else {

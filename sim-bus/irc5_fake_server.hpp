@@ -7,6 +7,7 @@
 // on the messages and their logical times.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -49,8 +50,9 @@ class CooperativeFakeServer final : public Irc5Channels {
   FakeServerScript script_;
   std::vector<ServerLogEntry> log_;
   ChannelAnswer answer_{};
-  int repeats_ = 0;        // repeats of the last request, polls aside (pending_answers)
-  ChannelMessage last_{};  // the last request
+  // Per arm (value[0]): repeats of its last request, polls aside (pending_answers).
+  std::array<int, 2> repeats_{0, 0};
+  std::array<ChannelMessage, 2> last_{};
 };
 
 }  // namespace tcss::sim

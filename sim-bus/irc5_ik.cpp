@@ -85,9 +85,9 @@ IkResult solve_ik(const c::ArmModel& arm, const IkGoal& goal, const c::JointVec&
     Eigen::Matrix<double, 7, 1> e;
     e.head<3>() = p_goal - k.T_world_tcp.translation();
     e.segment<3>(3) = c::orientation_error(R_goal, k.T_world_tcp.linear());
-    if (free_swivel && ((e.head<3>().norm() < 1e-4 && e.segment<3>(3).norm() < 1e-3 &&
-                         last_null_step < 1e-4) ||
-                        it >= n_iter / 2)) {
+    if (free_swivel &&
+        ((e.head<3>().norm() < 1e-4 && e.segment<3>(3).norm() < 1e-3 && last_null_step < 1e-4) ||
+         it >= n_iter / 2)) {
       free_swivel = false;
       swivel_goal = k.x_task(6);
     }
@@ -110,7 +110,8 @@ IkResult solve_ik(const c::ArmModel& arm, const IkGoal& goal, const c::JointVec&
       Eigen::Matrix<double, 6, 6> A6 = J6 * J6.transpose();
       A6.diagonal().array() += opt.damping * opt.damping;
       const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> l6(A6);
-      const Eigen::Matrix<double, 7, 6> Jp = J6.transpose() * l6.solve(Eigen::Matrix<double, 6, 6>::Identity());
+      const Eigen::Matrix<double, 7, 6> Jp =
+          J6.transpose() * l6.solve(Eigen::Matrix<double, 6, 6>::Identity());
       const c::JointVec z = opt.centering_gain * (0.5 * (lo + hi) - q);
       const c::JointVec dz = z - Jp * (J6 * z);
       last_null_step = dz.cwiseAbs().maxCoeff();

@@ -23,11 +23,11 @@ enum class IkStatus : std::uint8_t {
 
 struct IkOptions {
   int max_iterations = 200;
-  double pos_tol_m = 1e-6;      ///< |p_target - p| at convergence
-  double rot_tol_rad = 1e-5;    ///< |log(R_target R^T)| at convergence
+  double pos_tol_m = 1e-6;    ///< |p_target - p| at convergence
+  double rot_tol_rad = 1e-5;  ///< |log(R_target R^T)| at convergence
   double swivel_tol_rad = 1e-4;
-  double damping = 1e-3;        ///< lambda of (J J^T + lambda^2 I)
-  double max_step_rad = 0.2;    ///< largest joint change per iteration
+  double damping = 1e-3;      ///< lambda of (J J^T + lambda^2 I)
+  double max_step_rad = 0.2;  ///< largest joint change per iteration
   /// Joint limits shrunk by this margin, so a solution is strictly inside them.
   double limit_margin_rad = 1e-3;
   /// Leave the swivel angle free (goal.swivel_rad ignored): the seventh degree of freedom

@@ -171,7 +171,8 @@ PlanResult ArmMotion::plan_linear(const Eigen::Isometry3d& T_world_target, doubl
       (T_world_target.translation() - start.T_world_tcp.translation()).norm() * 1000.0;
   const double angle =
       Eigen::AngleAxisd(T_world_target.linear() * start.T_world_tcp.linear().transpose()).angle();
-  const double n_needed = std::max(std::ceil(length_mm), std::ceil(angle / (0.5 * 3.14159265358979323846 / 180.0)));
+  const double n_needed =
+      std::max(std::ceil(length_mm), std::ceil(angle / (0.5 * 3.14159265358979323846 / 180.0)));
   if (n_needed + 1 > kMaxPathSamples) {
     r.status = PlanStatus::kTooLong;
     return r;
@@ -215,7 +216,8 @@ PlanResult ArmMotion::solve_target(const Eigen::Isometry3d& T_world_target,
   constexpr int kSwivelTries = 13;
   for (int k = 0; k <= kSwivelTries; ++k) {
     opt.free_swivel = k == 0;
-    g.swivel_rad = start.swivel_rad + (k == 0 ? 0.0 : (k - 7) * 30.0 * 3.14159265358979323846 / 180.0);
+    g.swivel_rad =
+        start.swivel_rad + (k == 0 ? 0.0 : (k - 7) * 30.0 * 3.14159265358979323846 / 180.0);
     c::JointVec q;
     const IkResult ik = solve_ik(*arm_, g, q_, opt, q);
     if (ik.status != IkStatus::kOk) {
@@ -239,7 +241,8 @@ PlanResult ArmMotion::solve_target(const Eigen::Isometry3d& T_world_target,
 
   // Continuation along the TCP line from the current pose (in the samples' storage, which no
   // move uses while a MoveJ is being planned).
-  const double length_mm = (T_world_target.translation() - start.T_world_tcp.translation()).norm() * 1000.0;
+  const double length_mm =
+      (T_world_target.translation() - start.T_world_tcp.translation()).norm() * 1000.0;
   const double angle =
       Eigen::AngleAxisd(T_world_target.linear() * start.T_world_tcp.linear().transpose()).angle();
   const int n = std::min(samples_for(length_mm / 5.0, angle / 5.0), kMaxPathSamples);
@@ -279,14 +282,26 @@ void ArmMotion::resto_path() noexcept {
 }
 
 void ArmMotion::evaluate() noexcept {
-  const double seg = static_cast<double>(n_samples_ - 1);
+  // Cubic Hermite (Catmull-Rom) interpolation of the samples: q'(u) is continuous, so the
+  // joint velocity has no steps at the samples (a 2-sample joint path stays a straight line).
+  const int last = n_samples_ - 1;
+  const double seg = static_cast<double>(last);
   const double x = u_ * seg;
-  int i = static_cast<int>(std::floor(x));
-  i = std::clamp(i, 0, n_samples_ - 2);
+  const int i = std::clamp(static_cast<int>(std::floor(x)), 0, last - 1);
   const double f = x - static_cast<double>(i);
-  const c::JointVec d = samples_[i + 1] - samples_[i];
-  q_ = samples_[i] + f * d;
-  qd_ = d * (seg * ud_);
+  const c::JointVec& p0 = samples_[i];
+  const c::JointVec& p1 = samples_[i + 1];
+  const c::JointVec m0 = i > 0 ? c::JointVec(0.5 * (p1 - samples_[i - 1])) : c::JointVec(p1 - p0);
+  const c::JointVec m1 =
+      i + 2 <= last ? c::JointVec(0.5 * (samples_[i + 2] - p0)) : c::JointVec(p1 - p0);
+  const double f2 = f * f;
+  const double f3 = f2 * f;
+  q_ = (2 * f3 - 3 * f2 + 1) * p0 + (f3 - 2 * f2 + f) * m0 + (-2 * f3 + 3 * f2) * p1 +
+       (f3 - f2) * m1;
+  const c::JointVec dq_df = (6 * f2 - 6 * f) * p0 + (3 * f2 - 4 * f + 1) * m0 +
+                            (-6 * f2 + 6 * f) * p1 + (3 * f2 - 2 * f) * m1;
+  qd_ = dq_df * (seg * ud_);
+  if (u_ >= 1.0) q_ = samples_[last];
 }
 
 void ArmMotion::tick(double dt_s, double speed_scale) noexcept {
@@ -300,13 +315,16 @@ void ArmMotion::tick(double dt_s, double speed_scale) noexcept {
   const double scale = std::clamp(speed_scale, 0.0, 1.0);
   double target = stop_requested_ ? 0.0 : scale * lim_.ud_max;
   const double rem = 1.0 - u_;
-  target = std::min(target, std::sqrt(2.0 * a * rem));
+  // The fastest speed for this tick that still stops at u = 1 braking at `a` in discrete
+  // steps: v dt + v^2 / (2 a) <= rem.
+  const double v_stop = -a * dt_s + std::sqrt(a * dt_s * a * dt_s + 2.0 * a * rem);
+  target = std::min(target, v_stop);
   if (ud_ < target) {
     ud_ = std::min(ud_ + a * dt_s, target);
   } else {
     ud_ = std::max(ud_ - a * dt_s, target);
   }
-  if (ud_ * dt_s >= rem && !stop_requested_) {
+  if (ud_ * dt_s >= rem - 1e-12 && !stop_requested_) {
     u_ = 1.0;
     ud_ = 0.0;
   } else {

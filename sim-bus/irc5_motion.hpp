@@ -89,11 +89,11 @@ class ArmMotion {
   void tick(double dt_s, double speed_scale) noexcept;
 
   // The RAPID instructions of the suspension routine (section 4.4.4). @rt_safe
-  void stop_move() noexcept { stop_requested_ = true; }   ///< StopMove: brake along the path
+  void stop_move() noexcept { stop_requested_ = true; }    ///< StopMove: brake along the path
   void start_move() noexcept { stop_requested_ = false; }  ///< StartMove
-  void store_path() noexcept;                               ///< StorePath
-  void clear_path() noexcept;                               ///< ClearPath
-  void resto_path() noexcept;                               ///< RestoPath
+  void store_path() noexcept;                              ///< StorePath
+  void clear_path() noexcept;                              ///< ClearPath
+  void resto_path() noexcept;                              ///< RestoPath
 
   [[nodiscard]] bool moving() const noexcept { return active_ && u_ < 1.0; }
   /// The path of the current move is finished (or nothing is planned).
@@ -114,8 +114,7 @@ class ArmMotion {
   void evaluate() noexcept;
   void finish_plan(int n) noexcept;
   [[nodiscard]] PlanResult sample_line(const Eigen::Isometry3d& T0, const Eigen::Isometry3d& T1,
-                                       double swivel, int n, bool store,
-                                       bool free_swivel) noexcept;
+                                       double swivel, int n, bool store, bool free_swivel) noexcept;
 
   const control::ArmModel* arm_ = nullptr;
   std::vector<control::JointVec> samples_;  // allocated once by init()

@@ -99,9 +99,8 @@ Irc5Runtime::Irc5Runtime(const c::RobotModel& model, std::vector<Program> progra
   for (std::size_t p = 0; p < programs_.size(); ++p) {
     for (const SyncIdent& s : programs_[p].syncidents) {
       std::string n = s.name;
-      std::transform(n.begin(), n.end(), n.begin(), [](unsigned char ch) {
-        return static_cast<char>(std::tolower(ch));
-      });
+      std::transform(n.begin(), n.end(), n.begin(),
+                     [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
       auto it = std::find(names.begin(), names.end(), n);
       if (it == names.end()) {
         names.push_back(n);
@@ -226,10 +225,11 @@ void Irc5Runtime::act_on(const ChannelAnswer& ans) noexcept {
                   "the external computer could not read the %s request (malformed); check the "
                   "constType and relType strings",
                   what);
-    fail(a, a >= 0 ? programs_[static_cast<std::size_t>(arms_[a].program)]
-                             .skills[static_cast<std::size_t>(std::max(arms_[a].skill, 0))]
-                             .first_statement
-                   : -1,
+    fail(a,
+         a >= 0 ? programs_[static_cast<std::size_t>(arms_[a].program)]
+                      .skills[static_cast<std::size_t>(std::max(arms_[a].skill, 0))]
+                      .first_statement
+                : -1,
          msg);
     return;
   }
@@ -436,7 +436,8 @@ void Irc5Runtime::step_arm(int a) noexcept {
         break;
       }
       case StmtKind::kWaitTime:
-        s.wait_until_tick = tick_ + static_cast<std::int64_t>(std::llround(st.wait_s / kMotionTickS));
+        s.wait_until_tick =
+            tick_ + static_cast<std::int64_t>(std::llround(st.wait_s / kMotionTickS));
         s.exec = Exec::kWaitTime;
         continue;
       case StmtKind::kMoveL:
@@ -457,8 +458,8 @@ void Irc5Runtime::step_arm(int a) noexcept {
       case StmtKind::kSyncMoveOn:
       case StmtKind::kSyncMoveOff:
       case StmtKind::kWaitSyncTask:
-        s.barrier = sync_ids_[static_cast<std::size_t>(s.program)]
-                             [static_cast<std::size_t>(st.syncident)];
+        s.barrier =
+            sync_ids_[static_cast<std::size_t>(s.program)][static_cast<std::size_t>(st.syncident)];
         s.exec = Exec::kBarrier;
         return;
     }

@@ -44,15 +44,15 @@ struct Irc5RuntimeOptions {
 };
 
 enum class RunEventKind : std::uint8_t {
-  kSkillStart,   ///< the skill is in force (activation or transition answered)
-  kSkillEnd,     ///< the next skill is in force, or the deactivation was answered
-  kMoveStart,    ///< a move statement starts moving
-  kMoveEnd,      ///< it reached its fine point
-  kSuspended,    ///< positive poll: StopMove (the path brakes)
-  kStopped,      ///< the arms stand still; StorePath, ClearPath, StartMove done
-  kResumed,      ///< negative poll: RestoPath, SpeedRefresh 100, StartMove
-  kAnswerLost,   ///< an exchange got no (or a stale) answer; retried at the next interrupt
-  kProgramEnd,   ///< the arm's PROC main() ended
+  kSkillStart,  ///< the skill is in force (activation or transition answered)
+  kSkillEnd,    ///< the next skill is in force, or the deactivation was answered
+  kMoveStart,   ///< a move statement starts moving
+  kMoveEnd,     ///< it reached its fine point
+  kSuspended,   ///< positive poll: StopMove (the path brakes)
+  kStopped,     ///< the arms stand still; StorePath, ClearPath, StartMove done
+  kResumed,     ///< negative poll: RestoPath, SpeedRefresh 100, StartMove
+  kAnswerLost,  ///< an exchange got no (or a stale) answer; retried at the next interrupt
+  kProgramEnd,  ///< the arm's PROC main() ended
 };
 [[nodiscard]] const char* run_event_name(RunEventKind k) noexcept;
 
@@ -94,9 +94,7 @@ class Irc5Runtime {
   [[nodiscard]] RunState state() const noexcept { return state_; }
   /// Ticks done so far; the set points of the last tick belong to tick_index() - 1.
   [[nodiscard]] std::int64_t tick_index() const noexcept { return tick_; }
-  [[nodiscard]] const control::JointVec& q_ref(int arm) const noexcept {
-    return motion_[arm].q();
-  }
+  [[nodiscard]] const control::JointVec& q_ref(int arm) const noexcept { return motion_[arm].q(); }
   [[nodiscard]] const control::JointVec& qd_ref(int arm) const noexcept {
     return motion_[arm].qd();
   }
@@ -130,12 +128,12 @@ class Irc5Runtime {
     bool rob_trans_req = false;
     bool rob_trans_all = false;
     bool rob_task_compl = false;
-    bool activate_req = false;   // activateCollAvSystem called, not yet answered
-    bool deactivated = false;    // deactivation answered
-    int skill = -1;              // the current constType's skill
-    int skill_in_force = -1;     // the skill the external computer enforces
-    int barrier = -1;            // global sync id while at a sync point
-    int sync_move_id = -1;       // \ID of the synchronised move ready to start
+    bool activate_req = false;  // activateCollAvSystem called, not yet answered
+    bool deactivated = false;   // deactivation answered
+    int skill = -1;             // the current constType's skill
+    int skill_in_force = -1;    // the skill the external computer enforces
+    int barrier = -1;           // global sync id while at a sync point
+    int sync_move_id = -1;      // \ID of the synchronised move ready to start
     bool in_sync = false;
   };
 
@@ -171,8 +169,8 @@ class Irc5Runtime {
   std::vector<RunEvent> events_;
   std::uint64_t dropped_events_ = 0;
   RoutineStats stats_{};
-  double override_ = 1.0;        // operator, 0..1
-  double speed_refresh_ = 1.0;   // SpeedRefresh of the suspension routine, 0..1
+  double override_ = 1.0;       // operator, 0..1
+  double speed_refresh_ = 1.0;  // SpeedRefresh of the suspension routine, 0..1
   Suspension susp_ = Suspension::kNone;
   Exchange ex_{};
   std::int64_t next_interrupt_tick_ = 0;
