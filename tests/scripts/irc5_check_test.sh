@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# tcss-irc5 --check: the shipped task programs pass and list their skills in program order;
-# a broken program fails with exit 2 and a file:line:col: prefix; --help works; running
-# programs is refused honestly.
+# tcss-irc5 --check and --dry-run: the shipped task programs pass and list their skills in
+# program order; a broken program fails with exit 2 and a file:line:col: prefix; --help works;
+# the dry run completes the shipped programs and reports each skill with its times.
 # Usage: irc5_check_test.sh SRC_DIR BUILD_DIR
 set -euo pipefail
 src=$1; build=$2; irc5=$build/bin/tcss-irc5
@@ -12,6 +12,7 @@ cd "$src"
 # --help: exit 0 and a usage line
 "$irc5" --help > "$work/help.txt" || fail "--help exited $?"
 grep -q '^usage: tcss-irc5 --check PROGRAM' "$work/help.txt" || fail "--help prints no usage"
+grep -q -- '--dry-run PROGRAM' "$work/help.txt" || fail "--help has no --dry-run"
 
 # Good programs: exit 0 and exactly the expected skill lines.
 expect_ok() {  # expect_ok EXPECTED_FILE PROGRAM...
@@ -73,10 +74,30 @@ expect_error "tasks/tray_left.mod:32:5: WaitSyncTask synchronises with T_ROB_R" 
 expect_error "$work/bad_type.mod:29:21:" "$work/bad_type.mod" tasks/estop_button.mod
 expect_error "$work/missing.mod:0:0: cannot open" "$work/missing.mod"
 
-# Usage errors and the not-yet-available run mode: exit 2 with a message.
+# Usage errors: a program without a mode, CAN channels (not in this build): exit 2.
 rc=0; "$irc5" tasks/palletising.mod 2> "$work/err.txt" || rc=$?
-[ "$rc" = 2 ] || fail "running a program exited $rc, expected 2"
-grep -q 'not available yet' "$work/err.txt" || fail "run mode does not say it is unavailable"
+[ "$rc" = 2 ] || fail "a program without a mode exited $rc, expected 2"
+grep -q 'give --check, --dry-run or --run' "$work/err.txt" || fail "no mode: no hint"
+rc=0; "$irc5" --dry-run --channels can tasks/palletising.mod 2> "$work/err.txt" || rc=$?
+[ "$rc" = 2 ] || fail "--channels can exited $rc, expected 2"
+grep -qx 'tcss-irc5: --channels can: not available in this build' "$work/err.txt" ||
+  fail "--channels can: wrong message"
+
+# --dry-run: the shipped programs run to completion in virtual time; each skill is reported
+# with its types and start/end times, in program order.
+rc=0; "$irc5" --dry-run tasks/palletising.mod > "$work/dry.txt" 2> "$work/err.txt" || rc=$?
+[ "$rc" = 0 ] || fail "--dry-run palletising exited $rc: $(cat "$work/err.txt")"
+grep -o 'skill [0-9] "[0-9]*"' "$work/dry.txt" | tr '\n' ' ' > "$work/skills.txt"
+[ "$(cat "$work/skills.txt")" = 'skill 1 "222111" skill 2 "233333" skill 3 "222331" skill 4 "233333" skill 5 "222111" ' ] ||
+  fail "--dry-run skills: $(cat "$work/skills.txt")"
+[ "$(grep -c ' start [0-9.]* s end [0-9.]* s$' "$work/dry.txt")" = 5 ] || fail "--dry-run: no start/end times"
+rc=0; "$irc5" --dry-run tasks/tray_left.mod tasks/tray_right.mod --stop-polls 7:8 \
+  > "$work/dry2.txt" 2> "$work/err.txt" || rc=$?
+[ "$rc" = 0 ] || fail "--dry-run tray exited $rc: $(cat "$work/err.txt")"
+grep -q ' 1 suspensions' "$work/dry2.txt" || fail "--stop-polls did not suspend"
+rc=0; "$irc5" --dry-run tasks/tray_left.mod 2> /dev/null || rc=$?
+[ "$rc" = 2 ] || fail "--dry-run of one arm of a dual-arm task exited $rc, expected 2"
+
 rc=0; "$irc5" --check 2> /dev/null || rc=$?; [ "$rc" = 2 ] || fail "--check without files: $rc"
 rc=0; "$irc5" --frobnicate 2> /dev/null || rc=$?; [ "$rc" = 2 ] || fail "unknown option: $rc"
 echo "irc5_check_test: all checks passed"
