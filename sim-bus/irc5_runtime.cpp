@@ -225,12 +225,12 @@ void Irc5Runtime::act_on(const ChannelAnswer& ans) noexcept {
                   "the external computer could not read the %s request (malformed); check the "
                   "constType and relType strings",
                   what);
-    fail(a,
-         a >= 0 ? programs_[static_cast<std::size_t>(arms_[a].program)]
-                      .skills[static_cast<std::size_t>(std::max(arms_[a].skill, 0))]
-                      .first_statement
-                : -1,
-         msg);
+    int stmt = -1;
+    if (a >= 0 && arms_[a].skill >= 0) {
+      const Program& p = programs_[static_cast<std::size_t>(arms_[a].program)];
+      stmt = p.skills[static_cast<std::size_t>(arms_[a].skill)].first_statement;
+    }
+    fail(a, stmt, msg);
     return;
   }
   const bool done = status == static_cast<std::int32_t>(ChannelStatus::kOk) && yes;
@@ -295,7 +295,7 @@ void Irc5Runtime::routine() noexcept {
     act_on(channels_.receive(tick_ * kTickNs));
     if (state_ != RunState::kRunning) return;
     // The routine goes on with its next exchange of this interrupt at once.
-    if (!next_exchange()) exchanges_this_interrupt_ = 0;
+    (void)next_exchange();
   }
   if (tick_ >= next_interrupt_tick_) {
     next_interrupt_tick_ += kInterruptPeriodTicks;

@@ -174,7 +174,6 @@ class Irc5Runtime {
   Suspension susp_ = Suspension::kNone;
   Exchange ex_{};
   std::int64_t next_interrupt_tick_ = 0;
-  int exchanges_this_interrupt_ = 0;
   bool polled_this_interrupt_ = false;
   std::array<bool, 2> served_this_interrupt_{};
 };

@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -12,7 +14,7 @@
 #include "drivers/controller/controller_link.hpp"
 #include "hal/clock.hpp"
 #include "hal/periodic_timer.hpp"
-#include "sim/irc5_fake_server.hpp"
+#include "sim/irc5_channel_factory.hpp"
 #include "sim/irc5_runtime.hpp"
 #include "sim/joint_stream_tx.hpp"
 #include "sim/peer_cli.hpp"
@@ -192,7 +194,6 @@ int main(int argc, char** argv) {
       max_time_s = number(0.004, 1e6);
     } else if (a == "--channels") {
       channels = value();
-      if (channels != "fake" && channels != "can") bad_usage("--channels must be fake or can");
     } else if (a == "--stop-polls") {
       script.stop_polls.push_back(parse_window(a, value()));
     } else if (a == "--lose-answers") {
@@ -213,8 +214,11 @@ int main(int argc, char** argv) {
   if (files.empty() || files.size() > 2)
     bad_usage("--dry-run and --run take one program per arm (one or two files)");
   if (mode == Mode::kDryRun && bus_args.size() > 1) bad_usage("bus options need --run");
-  if (channels == "can") {
-    std::fputs("tcss-irc5: --channels can: not available in this build\n", stderr);
+  std::string channel_error;
+  const std::unique_ptr<sim::Irc5Channels> server =
+      sim::make_irc5_channels(channels, script, channel_error);
+  if (!server) {
+    std::fprintf(stderr, "tcss-irc5: %s\n", channel_error.c_str());
     return 2;
   }
 
@@ -233,10 +237,16 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", e.what());
     return 2;
   }
-  sim::CooperativeFakeServer server(script);
   sim::Irc5RuntimeOptions ro;
   ro.speed_override_pct = override_pct;
-  sim::Irc5Runtime rt(model, std::move(programs), server, ro);
+  std::unique_ptr<sim::Irc5Runtime> rt_owner;
+  try {
+    rt_owner = std::make_unique<sim::Irc5Runtime>(model, std::move(programs), *server, ro);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tcss-irc5: %s\n", e.what());
+    return 2;
+  }
+  sim::Irc5Runtime& rt = *rt_owner;
   const auto max_ticks = static_cast<std::int64_t>(max_time_s / sim::kMotionTickS);
 
   if (mode == Mode::kDryRun) {

@@ -279,7 +279,7 @@ TEST(ArmMotion, SpeedOverrideScalesTheSpeedNotThePath) {
 // ------------------------------------------------------------------ suspension
 
 TEST(Irc5Runtime, PositivePollsStopThePathAndItResumesWhereItStopped) {
-  // GIVEN palletising, whose skill 3 carries the load from 5.8 s to about 9.9 s, and an
+  // GIVEN palletising, whose skill 3 carries the load from 5.9 s to about 10.1 s, and an
   // external computer that answers "stop" to polls from 7.0 s to 8.0 s
   const std::int64_t stop_from = 7000 * kMs;
   const std::int64_t stop_to = 8000 * kMs;
