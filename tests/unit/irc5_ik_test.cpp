@@ -61,8 +61,9 @@ TEST(Irc5Ik, RecoversPoseAndSwivelFromANearbySeed) {
     ASSERT_TRUE(sim::tcp_pose(arm, q, got));
     EXPECT_LT((got.T_world_tcp.translation() - goal.T_world_tcp.translation()).norm(), 1e-6)
         << "seed " << seed << " case " << c;
-    EXPECT_LT(control::orientation_error(goal.T_world_tcp.linear(), got.T_world_tcp.linear()).norm(),
-              1e-5)
+    EXPECT_LT(
+        control::orientation_error(goal.T_world_tcp.linear(), got.T_world_tcp.linear()).norm(),
+        1e-5)
         << "seed " << seed << " case " << c;
     EXPECT_LT(std::abs(sim::wrap_angle(got.swivel_rad - goal.swivel_rad)), 1e-4)
         << "seed " << seed << " case " << c;

@@ -383,7 +383,74 @@ TEST(Irc5Runtime, InterruptsComeAtMostEveryHundredMilliseconds) {
   }
 }
 
+TEST(Irc5Runtime, SpeedOverrideSlowsTheTaskNotItsPath) {
+  sim::CooperativeFakeServer a;
+  sim::CooperativeFakeServer b;
+  sim::Irc5RuntimeOptions half;
+  half.speed_override_pct = 50.0;
+  sim::Irc5Runtime full_rt(yumi(), load({"estop_button.mod"}), a);
+  sim::Irc5Runtime half_rt(yumi(), load({"estop_button.mod"}), b, half);
+  Trace tf;
+  Trace th;
+  ASSERT_EQ(run(full_rt, &tf), sim::RunState::kFinished);
+  ASSERT_EQ(run(half_rt, &th), sim::RunState::kFinished);
+  EXPECT_EQ(full_rt.q_ref(1), half_rt.q_ref(1));
+  EXPECT_GT(half_rt.tick_index(), full_rt.tick_index() * 13 / 10);
+  double vmax_full = 0.0;
+  double vmax_half = 0.0;
+  for (const auto& v : tf.qd)
+    vmax_full = std::max(vmax_full, v[1].cwiseAbs().maxCoeff());
+  for (const auto& v : th.qd)
+    vmax_half = std::max(vmax_half, v[1].cwiseAbs().maxCoeff());
+  EXPECT_NEAR(vmax_half, 0.5 * vmax_full, 0.02 * vmax_full);
+}
+
 // ------------------------------------------------------------------ errors
+
+/// Answers every message with the given status (value5 = 0).
+class StatusServer final : public sim::Irc5Channels {
+ public:
+  explicit StatusServer(sim::ChannelStatus s) : status_(s) {}
+  bool send(const sim::ChannelMessage& m, std::int64_t) noexcept override {
+    last_ = m.instruction;
+    return true;
+  }
+  sim::ChannelAnswer receive(std::int64_t) noexcept override {
+    sim::ChannelAnswer a;
+    a.received = true;
+    a.instruction = last_;
+    a.value[sim::kValue6] = static_cast<std::int32_t>(status_);
+    return a;
+  }
+
+ private:
+  sim::ChannelStatus status_;
+  sim::ChannelInstruction last_ = sim::ChannelInstruction::kNone;
+};
+
+TEST(Irc5Runtime, MalformedAnswerFailsAtTheSkillsConstType) {
+  StatusServer srv(sim::ChannelStatus::kMalformed);
+  auto progs = load({"estop_button.mod"});
+  const int line = progs[0].skills[0].loc.line;
+  sim::Irc5Runtime rt(yumi(), std::move(progs), srv);
+  ASSERT_EQ(run(rt), sim::RunState::kFailed);
+  const std::string err = rt.error();
+  EXPECT_NE(err.find("estop_button.mod:" + std::to_string(line) + ": "), std::string::npos) << err;
+  EXPECT_NE(err.find("activation request"), std::string::npos) << err;
+}
+
+TEST(Irc5Runtime, RefusedActivationWaitsWithoutMoving) {
+  // A server that keeps refusing: the program waits at WaitUntil taskStart, the arm does not
+  // move, the routine keeps asking once per interrupt.
+  StatusServer srv(sim::ChannelStatus::kRefused);
+  sim::Irc5Runtime rt(yumi(), load({"estop_button.mod"}), srv);
+  const JointVec q0 = rt.q_ref(1);
+  EXPECT_EQ(run(rt, nullptr, 5.0), sim::RunState::kRunning);
+  EXPECT_EQ(rt.q_ref(1), q0);
+  EXPECT_FALSE(rt.task_start(1));
+  EXPECT_EQ(rt.routine_stats().interrupts, 50u);
+  EXPECT_EQ(rt.routine_stats().not_done, 49u);  // the first interrupt comes before the request
+}
 
 TEST(Irc5Runtime, UnreachableTargetIsAnErrorNamingTheLine) {
   const char* text =
