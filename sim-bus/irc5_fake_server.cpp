@@ -1,5 +1,7 @@
 #include "sim/irc5_fake_server.hpp"
 
+#include "sim/irc5_message_fields.hpp"
+
 namespace tcss::sim {
 
 namespace {
@@ -18,7 +20,7 @@ bool CooperativeFakeServer::send(const ChannelMessage& m, std::int64_t t_ns) noe
   if (log_.size() < log_.capacity()) log_.push_back(ServerLogEntry{t_ns, m});
   int repeats = 0;
   if (m.instruction != ChannelInstruction::kPoll) {
-    const auto arm = static_cast<std::size_t>(m.value[0] == 1 ? 1 : 0);
+    const auto arm = static_cast<std::size_t>(m.value[kValueArm] == 1 ? 1 : 0);
     repeats_[arm] = same_request(m, last_[arm]) ? repeats_[arm] + 1 : 0;
     last_[arm] = m;
     repeats = repeats_[arm];

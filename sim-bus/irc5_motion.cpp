@@ -151,11 +151,12 @@ PlanResult ArmMotion::sample_line(const Eigen::Isometry3d& T0, const Eigen::Isom
 }
 
 namespace {
+constexpr double kSampleStepMm = 1.0;
+constexpr double kSampleStepRad = 0.5 * 3.14159265358979323846 / 180.0;
 int samples_for(double length_mm, double angle_rad) {
-  constexpr double kStepMm = 1.0;
-  constexpr double kStepRad = 0.5 * 3.14159265358979323846 / 180.0;
-  const double n = std::max(std::ceil(length_mm / kStepMm), std::ceil(angle_rad / kStepRad));
-  return static_cast<int>(std::max(1.0, n)) + 1;
+  const double n =
+      std::max(std::ceil(length_mm / kSampleStepMm), std::ceil(angle_rad / kSampleStepRad));
+  return static_cast<int>(std::clamp(n, 1.0, static_cast<double>(kMaxPathSamples - 1))) + 1;
 }
 }  // namespace
 
@@ -171,9 +172,8 @@ PlanResult ArmMotion::plan_linear(const Eigen::Isometry3d& T_world_target, doubl
       (T_world_target.translation() - start.T_world_tcp.translation()).norm() * 1000.0;
   const double angle =
       Eigen::AngleAxisd(T_world_target.linear() * start.T_world_tcp.linear().transpose()).angle();
-  const double n_needed =
-      std::max(std::ceil(length_mm), std::ceil(angle / (0.5 * 3.14159265358979323846 / 180.0)));
-  if (n_needed + 1 > kMaxPathSamples) {
+  // Checked in double before the conversion: a very long line must not overflow the count.
+  if (length_mm > kMaxPathSamples - 2 || angle > (kMaxPathSamples - 2) * kSampleStepRad) {
     r.status = PlanStatus::kTooLong;
     return r;
   }
@@ -245,7 +245,7 @@ PlanResult ArmMotion::solve_target(const Eigen::Isometry3d& T_world_target,
       (T_world_target.translation() - start.T_world_tcp.translation()).norm() * 1000.0;
   const double angle =
       Eigen::AngleAxisd(T_world_target.linear() * start.T_world_tcp.linear().transpose()).angle();
-  const int n = std::min(samples_for(length_mm / 5.0, angle / 5.0), kMaxPathSamples);
+  const int n = samples_for(length_mm / 5.0, angle / 5.0);
   r = sample_line(start.T_world_tcp, T_world_target, start.swivel_rad, n, false, true);
   if (r.status == PlanStatus::kOk) q_target = samples_[0];
   return r;

@@ -4,11 +4,13 @@
 // Every move is a geometric path q(u), u in [0, 1], planned once when the move starts and
 // stored in preallocated samples:
 //  - MoveAbsJ / MoveJ: the straight line in joint space from the start to the target (MoveJ's
-//    robtarget is converted to joints by inverse kinematics with the start's swivel angle);
+//    robtarget is converted to joints by inverse kinematics; its arm angle is chosen among a
+//    free-swivel solution and the start's swivel +- k 30 deg, farthest from the joint limits);
 //  - MoveL: the TCP's straight line at constant speed with the orientation slerped, the swivel
-//    angle of the start held, sampled every <= 1 mm / 0.5 deg and converted to joints by
-//    inverse kinematics seeded from the previous sample (irc5_ik.hpp). Between samples q(u) is
-//    linear in u.
+//    angle (eq. 2.1) of the start held, sampled every <= 1 mm / 0.5 deg and converted to
+//    joints by inverse kinematics seeded from the previous sample (irc5_ik.hpp); if no line
+//    exists with the swivel held, the arm angle is left free along it. Between samples q(u)
+//    is a cubic Hermite (Catmull-Rom) curve, so qdot is continuous.
 // Time scaling is separate from the path: an online trapezoidal profile of the path speed
 // du/dt with limits derived from the programmed TCP speed (vN, vmax) and the robot model's
 // joint velocity and acceleration limits. A speed override scales the cruise speed only, so

@@ -1,5 +1,7 @@
 #include "sim/irc5_runtime.hpp"
 
+#include "sim/irc5_message_fields.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -174,7 +176,7 @@ bool Irc5Runtime::next_exchange() noexcept {
     arm = a;
     const ArmState& s = arms_[a];
     const Program& p = programs_[static_cast<std::size_t>(s.program)];
-    m.value[0] = a;
+    m.value[kValueArm] = a;
     if (r == Request::kDeactivate) {
       m.instruction = ChannelInstruction::kDeactivate;
     } else {
@@ -182,7 +184,7 @@ bool Irc5Runtime::next_exchange() noexcept {
       m.instruction =
           r == Request::kActivate ? ChannelInstruction::kActivate : ChannelInstruction::kTransition;
       const Skill& sk = p.skills[static_cast<std::size_t>(s.skill)];
-      m.value[1] = sk.number;
+      m.value[kValueSkill] = sk.number;
       copy_types(sk.types, m.string1);
       if (sk.has_rel) copy_types(sk.rel, m.string2);
     }
@@ -191,7 +193,7 @@ bool Irc5Runtime::next_exchange() noexcept {
     if (polled_this_interrupt_ || !any_active()) return false;
     polled_this_interrupt_ = true;
     m.instruction = ChannelInstruction::kPoll;  // pollingCall / stopCall (section 4.4.4)
-    m.value[0] = 2;                             // the whole robot: both arms stop together
+    m.value[kValueArm] = kPollWholeRobot;
     ++stats_.polls;
   }
   ++stats_.exchanges;

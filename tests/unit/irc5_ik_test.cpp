@@ -73,7 +73,7 @@ TEST(Irc5Ik, RecoversPoseAndSwivelFromANearbySeed) {
       EXPECT_LE(q(j), L.q_max_rad);
     }
   }
-  // Nearly all converge from 0.1 rad (the few others sit at a swivel singularity).
+  // Nearly all converge from 0.1 rad.
   EXPECT_GE(solved, kCases * 95 / 100) << "seed " << seed;
 }
 

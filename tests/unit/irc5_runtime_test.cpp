@@ -10,6 +10,7 @@
 #include "control/kinematics.hpp"
 #include "control/robot_model.hpp"
 #include "sim/irc5_fake_server.hpp"
+#include "sim/irc5_message_fields.hpp"
 #include "sim/irc5_motion.hpp"
 #include "sim/irc5_runtime.hpp"
 #include "sim/task_program.hpp"
@@ -63,7 +64,7 @@ std::vector<std::string> requested_types(const sim::CooperativeFakeServer& s, in
   for (const auto& e : s.log()) {
     const auto i = e.message.instruction;
     if ((i == sim::ChannelInstruction::kActivate || i == sim::ChannelInstruction::kTransition) &&
-        e.message.value[0] == arm) {
+        e.message.value[sim::kValueArm] == arm) {
       const std::string t(e.message.string1.data());
       if (out.empty() || out.back() != t) out.push_back(t);
     }
@@ -274,6 +275,21 @@ TEST(ArmMotion, SpeedOverrideScalesTheSpeedNotThePath) {
     const JointVec r = q - q0;
     ASSERT_LT((r - r.dot(d) * d).norm(), 1e-12);
   }
+}
+
+TEST(ArmMotion, RefusesPathsItCannotSampleAndJointTargetsOutsideTheLimits) {
+  const auto& arm = yumi().arms[0];
+  sim::ArmMotion m;
+  m.init(arm, sim::default_start_pose()[0]);
+  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
+  far.translation() = Eigen::Vector3d(3.0, 0.0, 0.0);  // 3 m: more than 2048 samples of 1 mm
+  EXPECT_EQ(m.plan_linear(far, 100.0, false).status, sim::PlanStatus::kTooLong);
+  JointVec q = sim::default_start_pose()[0];
+  q(3) = 2.0;  // joint 4's upper limit is 1.396 rad
+  const sim::PlanResult r = m.plan_joint(q, 100.0, false);
+  EXPECT_EQ(r.status, sim::PlanStatus::kOutsideLimits);
+  EXPECT_EQ(r.joint, 3);
+  EXPECT_TRUE(m.idle());
 }
 
 // ------------------------------------------------------------------ suspension
