@@ -59,6 +59,29 @@ void ControlCycle::attach_sensing(const SensingConfig& cfg) {
   sensing_ = std::make_unique<SensorPath>(cfg);
 }
 
+void ControlCycle::attach_control(const control::RobotModel& model, const ControlStageConfig& cfg,
+                                  hal::CanBus* controller_tx) {
+  control_ = std::make_unique<ControlStage>(model, cfg);
+  controller_tx_ = controller_tx;
+}
+
+void ControlCycle::send_answers() noexcept {
+  for (int i = 0; i < control_->answer_count(); ++i) {
+    hal::CanFrame f;
+    if (!controller_.protocol().make_answer(control_->answer(i), f)) {
+      ++record_.bus[kController].invalid;
+      continue;
+    }
+    // A lost answer is harmless: the main computer repeats its request (docs/protocol.md).
+    if (controller_tx_ != nullptr && controller_tx_->try_send(f) == hal::IoResult::kOk) {
+      ++record_.bus[kController].tx;
+      if (tap_ != nullptr) tap_->on_tx(kController, f, record_.t_wake_ns);
+    } else {
+      ++record_.bus[kController].dropped;
+    }
+  }
+}
+
 const ObstacleSet& ControlCycle::obstacles() const noexcept {
   static const ObstacleSet kNone{};
   return sensing_ ? sensing_->obstacles() : kNone;
@@ -111,6 +134,7 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
   record_.catch_up = tick.catch_up;
   record_.skipped_before = tick.skipped_before;
   record_.setpoints_forwarded = 0;
+  record_.setpoints_modified = 0;
   record_.hold_frames = 0;
   tx_failed_this_tick_ = false;
   PhaseTimer phase(clock, cfg_.phase_cpu_time, record_.phases);  // per-phase telemetry
@@ -133,13 +157,30 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
     in.axes[arm] = axes_.feedback().state(arm);
     in.have_setpoint[arm] = sp.has_latest(arm);
     if (sensing_) in.sensors[arm] = sensing_->arm_state(arm);
+    if (control_) in.protocol_fault[arm] = control_->protocol().faults(arm) != 0;
   }
   supervisor_.set_tick(tick.index);
   SupervisorOutput sv = supervisor_.update(in);
   phase.mark(kPhaseSupervise);
   // 4.–5. set points and outputs
+  if (control_) {
+    std::array<bool, 2> have_ref{sp.has_latest(0), sp.has_latest(1)};
+    std::array<JointSample, 2> ref{};
+    for (int arm = 0; arm < 2; ++arm) {
+      if (have_ref[arm]) ref[arm] = sp.latest(arm);
+    }
+    control_->step(tick.t_due_ns, static_cast<double>(cfg_.period_ns) * 1e-9, controller_,
+                   sensing_ ? &sensing_->obstacles() : nullptr, sv, have_ref, ref, have_sent_,
+                   last_sent_);
+    send_answers();
+  } else {
+    controller_.protocol().clear_tick();
+  }
   for (int arm = 0; arm < 2; ++arm) {
-    if (sv.reaction[arm] == Reaction::kPassThrough) {
+    if (sv.reaction[arm] == Reaction::kPassThrough && control_ && control_->modifying(arm)) {
+      // The law's set point (chapter 5 or 6): one per tick.
+      if (send(arm, control_->setpoint(arm))) ++record_.setpoints_modified;
+    } else if (sv.reaction[arm] == Reaction::kPassThrough) {
       // eqs. (5.6)–(5.7): no modification; each set point of this tick, in order.
       for (int i = 0; i < sp.pending(arm); ++i) {
         JointSample s = sp.sample(arm, i);
@@ -180,6 +221,7 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
   }
   record_.faults = sv.faults;
   last_sv_ = sv;
+  if (control_) record_.control = control_->record();
   if (sensing_) {
     sensing_->fill_record(record_.sensing);
     record_.sensing.force_max_danger = sv.force_max_danger;

@@ -24,6 +24,7 @@
 
 #include "drivers/axes/axes_link.hpp"
 #include "drivers/controller/controller_link.hpp"
+#include "firmware/control_stage.hpp"
 #include "firmware/frame_tap.hpp"
 #include "firmware/sensor_path.hpp"
 #include "firmware/supervisor.hpp"
@@ -80,11 +81,20 @@ class ControlCycle {
   /// The supervisor's output of the last tick (force_max_danger per arm among it).
   [[nodiscard]] const SupervisorOutput& supervision() const noexcept { return last_sv_; }
 
+  // --- set-point law and controller protocol (docs/architecture.md, phase 4) ---------------
+  /// Init time: danger field, constraint state machines, the chosen law and the protocol
+  /// server. `controller_tx` carries the protocol answers (may be null: answers are counted as
+  /// dropped). Without it the cycle only forwards set points (eqs. 5.6–5.7) and drops requests.
+  void attach_control(const control::RobotModel& model, const ControlStageConfig& cfg,
+                      hal::CanBus* controller_tx);
+  [[nodiscard]] const ControlStage* control() const noexcept { return control_.get(); }
+
  private:
   void drain_inputs(std::int64_t t_due_ns) noexcept;
   void dispatch(int bus, const hal::CanFrame& f) noexcept;
   bool send(int arm, const drivers::JointSample& s) noexcept;
   void sense(std::int64_t t_due_ns, const hal::Clock& clock) noexcept;
+  void send_answers() noexcept;
 
   CycleConfig cfg_;
   std::array<RxRing*, kBuses> rx_;
@@ -102,6 +112,8 @@ class ControlCycle {
   CycleRecord record_{};
   std::unique_ptr<SensorPath> sensing_;  ///< set at init by attach_sensing()
   SupervisorOutput last_sv_{};
+  std::unique_ptr<ControlStage> control_;  ///< set at init by attach_control()
+  hal::CanBus* controller_tx_ = nullptr;
 };
 
 }  // namespace tcss::firmware

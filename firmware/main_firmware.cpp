@@ -43,6 +43,12 @@ options:
   --board-stale-after-ms MS  a sensor board is stale (arm at maximum danger) when silent
                         this long (default 120: three 40 ms status periods)
   --board-lost-after-ms MS   ... and lost (that arm held, latched) past this (default 1000)
+  --law qp|nullspace    set-point law while the avoidance system is active: the QP law of
+                        chapter 6 (default) or the null-space law of chapter 5 (docs/qp-law.md)
+  --qp-order first|second  QP formulation: first order (6.4/6.6/6.10) or second-order
+                        CLIK (6.11/6.12, default)
+  --no-control          no set-point law and no protocol server: set points always pass
+                        through unmodified (also implied by --no-sensors)
   --no-mlock            do not lock memory
   --ready-file PATH     create PATH once the buses are open and the tasks run
   --quiet               no human summary on stdout
@@ -95,6 +101,7 @@ int main(int argc, char** argv) {
   std::string robot_path;
   std::string cell_path;
   bool sensors = true;
+  bool control_on = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -149,6 +156,26 @@ int main(int argc, char** argv) {
       auto& t = cfg.sensing.board_timeouts;
       (a == "--board-stale-after-ms" ? t.stale_after_ns : t.lost_after_ns) =
           static_cast<std::int64_t>(ms * 1e6);
+    } else if (a == "--law") {
+      const std::string v = value();
+      if (v == "qp") {
+        cfg.control.law = firmware::LawKind::kQp;
+      } else if (v == "nullspace") {
+        cfg.control.law = firmware::LawKind::kNullSpace;
+      } else {
+        usage_error("--law must be qp or nullspace, not '" + v + "'");
+      }
+    } else if (a == "--qp-order") {
+      const std::string v = value();
+      if (v == "first") {
+        cfg.control.qp_order = control::QpOrder::kFirstOrder;
+      } else if (v == "second") {
+        cfg.control.qp_order = control::QpOrder::kSecondOrder;
+      } else {
+        usage_error("--qp-order must be first or second, not '" + v + "'");
+      }
+    } else if (a == "--no-control") {
+      control_on = false;
     } else if (a == "--no-mlock") {
       cfg.rt.lock_memory = false;
     } else if (a == "--ready-file") {
@@ -185,6 +212,7 @@ int main(int argc, char** argv) {
     cfg.sensing.cell = cell.cell;
     cfg.sensing.filter_tolerance_m = cell.filter_tolerance_m;
     cfg.sensing.enabled = true;
+    cfg.control_enabled = control_on;
   }
   if (transport == "auto") {
     cfg.transport =
@@ -250,6 +278,8 @@ int main(int argc, char** argv) {
     } else {
       std::printf("  sensing: off (--no-sensors)\n");
     }
+    std::printf("  control: %s\n",
+                cfg.control_enabled ? firmware::to_string(cfg.control.law) : "off (pass-through)");
     constexpr const char* kNames[] = {"sensor", "controller", "axes"};
     for (int b = 0; b < firmware::kBuses; ++b) {
       const auto& c = result.bus[b];

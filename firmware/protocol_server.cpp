@@ -50,6 +50,8 @@ void ProtocolServer::advance(Arm& a, std::int64_t t_ns) noexcept {
     // Fig. 4.7: the return trajectories of the new skill's constraints are done.
     a.state = ProtocolState::kActive;
     a.skill = a.pending;
+    a.skill_no = a.pending_no;
+    a.dual = a.pending_dual;
     a.transition_done = true;
     a.faults &= static_cast<std::uint8_t>(~kFaultCompletionTimeout);
   } else if (a.state == ProtocolState::kDeactivating && ripe &&
@@ -57,6 +59,7 @@ void ProtocolServer::advance(Arm& a, std::int64_t t_ns) noexcept {
     // Fig. 4.9: returns done, the CSM is idle, set points pass through.
     a.state = ProtocolState::kInactive;
     a.skill.fill('\0');
+    a.dual = false;
     a.faults = 0;
   }
   const bool pending =
@@ -119,6 +122,8 @@ void ProtocolServer::handle(Arm& a, const ProtocolMessage& req, std::int64_t t_n
         a.port->activate(sv);
         a.state = ProtocolState::kActive;
         a.skill = canonical(req.string1);
+        a.skill_no = req.value[1];
+        a.dual = req.string2[0] != '\0';
         done = a.port->state() != control::CsmState::kIdle;
         status = done ? ProtocolStatus::kOk : ProtocolStatus::kPending;
       } else if (a.state == ProtocolState::kActive && same(a.skill, req.string1)) {
@@ -138,11 +143,13 @@ void ProtocolServer::handle(Arm& a, const ProtocolMessage& req, std::int64_t t_n
       if (a.state == ProtocolState::kInactive) {
         refuse(ProtocolReason::kNotActive, "not active");
       } else if (a.state == ProtocolState::kActive) {
-        if (a.transition_done && same(a.skill, req.string1)) {
+        if (a.transition_done && same(a.skill, req.string1) && a.skill_no == req.value[1]) {
           done = true;  // a repeat after the done answer was lost
         } else if (a.port->transition(sv)) {
           a.state = ProtocolState::kTransitioning;
           a.pending = canonical(req.string1);
+          a.pending_no = req.value[1];
+          a.pending_dual = req.string2[0] != '\0';
           a.accepted_ns = t_ns;
           a.accepted_tick = tick_;
           a.transition_done = false;
@@ -150,7 +157,8 @@ void ProtocolServer::handle(Arm& a, const ProtocolMessage& req, std::int64_t t_n
         } else {
           refuse(ProtocolReason::kSkillRefused, "CDF >= CDF_high");
         }
-      } else if (a.state == ProtocolState::kTransitioning && same(a.pending, req.string1)) {
+      } else if (a.state == ProtocolState::kTransitioning && same(a.pending, req.string1) &&
+                 a.pending_no == req.value[1]) {
         status = ProtocolStatus::kPending;
       } else {
         refuse(ProtocolReason::kBusy, "busy");
@@ -190,7 +198,10 @@ void ProtocolServer::handle(Arm& a, const ProtocolMessage& req, std::int64_t t_n
       }
       break;
   }
-  if (!keep_transition_done) a.transition_done = false;
+  // Polls in between do not forget a finished transition: the client's routine polls every
+  // interrupt, also while it repeats a transition request whose done answer it has not seen.
+  if (!keep_transition_done && req.instruction != ProtocolInstruction::kPoll)
+    a.transition_done = false;
   if (status == ProtocolStatus::kRefused) ++counters_.refused;
   if (status == ProtocolStatus::kMalformed) ++counters_.malformed;
 

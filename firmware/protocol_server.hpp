@@ -147,6 +147,8 @@ class ProtocolServer {
   /// ProtocolFault bits; cleared by the next request of that arm (poll timeout) or when the
   /// pending operation completes (completion timeout). The supervisor latches its reaction.
   [[nodiscard]] std::uint8_t faults(int arm) const noexcept { return arms_[arm].faults; }
+  /// The arm's skill in force is a dual-arm skill (its request carried a relType in string2).
+  [[nodiscard]] bool dual_arm(int arm) const noexcept { return arms_[arm].dual; }
   [[nodiscard]] const ProtocolServerCounters& counters() const noexcept { return counters_; }
 
  private:
@@ -160,6 +162,13 @@ class ProtocolServer {
     /// constType of the current skill, and of the pending transition.
     std::array<char, drivers::controller::kProtocolStringBytes> skill{};
     std::array<char, drivers::controller::kProtocolStringBytes> pending{};
+    /// value2 of the request: the skill's number in the program (0 when the client sends
+    /// none), so two consecutive skills with the same constType are two transitions.
+    std::int32_t skill_no = 0;
+    std::int32_t pending_no = 0;
+    /// The skill in force declared a relType (string2): a dual-arm skill (section 6.4).
+    bool dual = false;
+    bool pending_dual = false;
     /// The last request handled was a transition to `skill` that completed: a repeat of it
     /// (its answer was lost) is answered done.
     bool transition_done = false;

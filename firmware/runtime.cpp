@@ -115,6 +115,16 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
     return 1;
   }
 
+  // The protocol answers go out on a send-only handle of the controller bus, owned likewise.
+  std::unique_ptr<hal::CanBus> controller_tx;
+  if (cfg.control_enabled) {
+    controller_tx = hal::open_can_bus(cfg.transport, cfg.bus_names[kController], tx_opt, error);
+    if (!controller_tx) {
+      error = "cannot open the controller bus for sending: " + error;
+      return 1;
+    }
+  }
+
   std::unique_ptr<FrameLog> log;
   if (!cfg.out_dir.empty()) {
     std::string log_err;
@@ -129,6 +139,14 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
       cfg.cycle, std::array<RxRing*, kBuses>{&(*rings)[0], &(*rings)[1], &(*rings)[2]}, *axes_tx,
       *telemetry, log.get());
   if (cfg.sensing.enabled) cycle->attach_sensing(cfg.sensing);
+  if (cfg.control_enabled) {
+    try {
+      cycle->attach_control(cfg.sensing.robot, cfg.control, controller_tx.get());
+    } catch (const std::exception& e) {
+      error = e.what();
+      return 1;
+    }
+  }
   auto stats = std::make_unique<TelemetryStats>();
 
   result.rt = hal::setup_process_rt(cfg.rt);

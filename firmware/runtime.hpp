@@ -51,6 +51,9 @@ struct RuntimeConfig {
   bool quiet = false;
   std::string ready_file;   ///< created once the buses are open and the tasks run ("" = none)
   SensingConfig sensing{};  ///< robot model and work cell, loaded by main() (enabled = wired)
+  /// The set-point law and the controller protocol (needs sensing.robot; off = pass-through).
+  bool control_enabled = false;
+  ControlStageConfig control{};
   CycleRecordSink* record_sink = nullptr;  ///< per-tick records, telemetry thread (optional)
 };
 

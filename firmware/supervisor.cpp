@@ -30,6 +30,12 @@ SupervisorOutput SafetySupervisor::update(const SupervisorInputs& in) noexcept {
       sensor_hold_[arm] = true;
     }
     out.force_max_danger[arm] = s == LinkState::kStale || s == LinkState::kLost;
+    // Protocol (docs/protocol.md): a controller that stopped talking to an active system can
+    // no longer be told to stop its path; the arm is held, latched.
+    if (in.protocol_fault[arm]) {
+      raise(kFaultProtocol, out);
+      protocol_hold_[arm] = true;
+    }
   }
   if (in.tx_failed) raise(kFaultTxFailed, out);
   if (in.bus_error) raise(kFaultBusError, out);
@@ -37,7 +43,7 @@ SupervisorOutput SafetySupervisor::update(const SupervisorInputs& in) noexcept {
   for (int arm = 0; arm < 2; ++arm) {
     if (!in.have_setpoint[arm]) {
       out.reaction[arm] = Reaction::kIdle;
-    } else if (latched_hold || stale || sensor_hold_[arm]) {
+    } else if (latched_hold || stale || sensor_hold_[arm] || protocol_hold_[arm]) {
       out.reaction[arm] = Reaction::kHold;
     } else {
       out.reaction[arm] = Reaction::kPassThrough;

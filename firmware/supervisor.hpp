@@ -29,6 +29,9 @@ struct SupervisorInputs {
   /// Worst link state of the sensor boards on each arm (firmware/sensor_path.hpp); the
   /// default (wait_first_frame) means no board to watch.
   std::array<drivers::LinkState, 2> sensors{};
+  /// The protocol server's faults for the arm (firmware/protocol_server.hpp): the controller
+  /// stopped polling while active, or a transition / deactivation never completed.
+  std::array<bool, 2> protocol_fault{};
 };
 
 struct SupervisorOutput {
@@ -54,7 +57,8 @@ class SafetySupervisor {
  private:
   void raise(std::uint32_t bit, SupervisorOutput& out) noexcept;
   std::uint32_t faults_ = 0;
-  std::array<bool, 2> sensor_hold_{};  ///< latched per arm by a lost sensor board
+  std::array<bool, 2> sensor_hold_{};    ///< latched per arm by a lost sensor board
+  std::array<bool, 2> protocol_hold_{};  ///< latched per arm by a protocol fault
   std::uint64_t tick_ = 0;
   std::array<std::uint64_t, kFaultCount> raised_at_{};
 };

@@ -20,11 +20,12 @@ enum Fault : std::uint32_t {
   kFaultTxFailed = 1u << 2,        ///< a set point could not be sent to the axes bus
   kFaultBusError = 1u << 3,        ///< a bus reported an error (error frame or I/O error)
   kFaultSensorLost = 1u << 4,      ///< a sensor board silent past its lost timeout (held arm)
+  kFaultProtocol = 1u << 5,        ///< the controller stopped polling, or a transition timed out
 };
-inline constexpr int kFaultCount = 5;
+inline constexpr int kFaultCount = 6;
 [[nodiscard]] constexpr const char* fault_name(int bit) noexcept {
-  constexpr const char* kNames[kFaultCount] = {"controller_lost", "axes_lost", "tx_failed",
-                                               "bus_error", "sensor_lost"};
+  constexpr const char* kNames[kFaultCount] = {"controller_lost", "axes_lost",   "tx_failed",
+                                               "bus_error",       "sensor_lost", "protocol"};
   return bit >= 0 && bit < kFaultCount ? kNames[bit] : "unknown";
 }
 
@@ -70,6 +71,24 @@ struct SensingRecord {
   std::array<BoardRecord, kTelemetryBoards> boards{};
 };
 
+/// The set-point phase of one tick when the control stage is attached (firmware/control_stage.hpp).
+struct ControlArmRecord {
+  double cdf = 0.0;        ///< danger of the arm (1e9: forced maximum)
+  std::uint8_t state = 0;  ///< control::CsmState
+  std::array<std::uint8_t, 7> cs{1, 1, 1, 1, 1, 1, 1};
+  bool modified = false;
+  std::uint8_t returns_active = 0;
+};
+struct ControlRecord {
+  std::array<ControlArmRecord, 2> arm{};
+  std::uint8_t qp_relaxation = 0;
+  bool qp_fallback = false;
+  std::uint16_t qp_iterations = 0;
+  std::uint32_t qp_relaxed_total = 0;
+  std::uint32_t qp_fallback_total = 0;
+  std::uint8_t protocol_faults = 0;
+};
+
 /// The phases of the tick in their fixed order (docs/architecture.md), for per-phase timing.
 /// The setpoints phase includes sending (set points are sent as they are made).
 enum TickPhase : int {
@@ -109,9 +128,11 @@ struct CycleRecord {
   std::array<std::uint8_t, 2> controller_state{};  ///< drivers::LinkState per arm
   std::array<std::uint8_t, 2> axes_state{};
   std::uint16_t setpoints_forwarded = 0;  ///< this tick
+  std::uint16_t setpoints_modified = 0;   ///< this tick: set points made by the law
   std::uint16_t hold_frames = 0;          ///< this tick
   std::array<BusCounters, kBuses> bus{};  ///< cumulative
   SensingRecord sensing{};
+  ControlRecord control{};
   PhaseTimes phases{};  ///< this tick
 };
 

@@ -20,7 +20,7 @@ namespace tcss::sim {
     const std::string& name, const FakeServerScript& script, std::string& error) {
   if (name == "fake") return std::make_unique<CooperativeFakeServer>(script);
   if (name == "can") {
-    error = "--channels can: not available in this build";
+    error = "--channels can: the CAN channels are opened on the controller bus by --run";
     return nullptr;
   }
   error = "--channels must be fake or can";

@@ -194,6 +194,9 @@ bool Irc5Runtime::next_exchange() noexcept {
     polled_this_interrupt_ = true;
     m.instruction = ChannelInstruction::kPoll;  // pollingCall / stopCall (section 4.4.4)
     m.value[kValueArm] = kPollWholeRobot;
+    // value6: the path state (docs/protocol.md): stopped once StopMove / StorePath are done.
+    m.value[kValue6] = static_cast<std::int32_t>(
+        susp_ == Suspension::kStopped ? PollPhase::kStopped : PollPhase::kRunning);
     ++stats_.polls;
   }
   ++stats_.exchanges;

@@ -15,6 +15,7 @@
 #include "hal/clock.hpp"
 #include "hal/periodic_timer.hpp"
 #include "sim/irc5_channel_factory.hpp"
+#include "sim/irc5_routed_channels.hpp"
 #include "sim/irc5_runtime.hpp"
 #include "sim/joint_stream_tx.hpp"
 #include "sim/peer_cli.hpp"
@@ -56,7 +57,7 @@ void usage(std::FILE* out) {
       "                          path speed, never the path\n"
       "  --channels fake|can     where the Instruction/value/string channels go: fake = the\n"
       "                          built-in cooperative external computer (default); can = the\n"
-      "                          controller bus (not available in this build)\n"
+      "                          controller bus to tcss-firmware's protocol server\n"
       "  --stop-polls FROM:TO    fake external computer: polls sent between FROM and TO\n"
       "                          seconds answer value5 = 1 (suspend); may repeat\n"
       "  --lose-answers FROM:TO  fake external computer: answers due between FROM and TO\n"
@@ -216,8 +217,26 @@ int main(int argc, char** argv) {
     bad_usage("--dry-run and --run take one program per arm (one or two files)");
   if (mode == Mode::kDryRun && bus_args.size() > 1) bad_usage("bus options need --run");
   std::string channel_error;
-  const std::unique_ptr<sim::Irc5Channels> server =
-      sim::make_irc5_channels(channels, script, channel_error);
+  std::unique_ptr<hal::CanBus> channel_bus;
+  std::unique_ptr<sim::Irc5CanChannels> can_channels;
+  std::unique_ptr<sim::Irc5Channels> server;
+  if (channels == "can") {
+    // The channels on the controller bus, to tcss's protocol server (docs/protocol.md).
+    if (mode != Mode::kRun) bad_usage("--channels can needs --run");
+    const sim::PeerOptions po =
+        sim::parse_peer_options(static_cast<int>(bus_args.size()), bus_args.data(), "tcss-irc5",
+                                "Emulated IRC5 main computer running task programs.", "vcan1");
+    channel_bus = hal::open_can_bus(po.transport, po.iface, sim::Irc5CanChannels::bus_options(),
+                                    channel_error);
+    if (!channel_bus) {
+      std::fprintf(stderr, "tcss-irc5: %s\n", channel_error.c_str());
+      return 1;
+    }
+    can_channels = std::make_unique<sim::Irc5CanChannels>(*channel_bus);
+    server = std::make_unique<sim::RoutedIrc5Channels>(*can_channels);
+  } else {
+    server = sim::make_irc5_channels(channels, script, channel_error);
+  }
   if (!server) {
     std::fprintf(stderr, "tcss-irc5: %s\n", channel_error.c_str());
     return 2;

@@ -80,7 +80,7 @@ rc=0; "$irc5" tasks/palletising.mod 2> "$work/err.txt" || rc=$?
 grep -q 'give --check, --dry-run or --run' "$work/err.txt" || fail "no mode: no hint"
 rc=0; "$irc5" --dry-run --channels can tasks/palletising.mod 2> "$work/err.txt" || rc=$?
 [ "$rc" = 2 ] || fail "--channels can exited $rc, expected 2"
-grep -qx 'tcss-irc5: --channels can: not available in this build' "$work/err.txt" ||
+grep -qx 'tcss-irc5: --channels can needs --run (see tcss-irc5 --help)' "$work/err.txt" ||
   fail "--channels can: wrong message"
 
 # --dry-run: the shipped programs run to completion in virtual time; each skill is reported

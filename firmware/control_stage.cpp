@@ -1,0 +1,242 @@
+#include "firmware/control_stage.hpp"
+
+#include <cmath>
+#include <limits>
+#include <span>
+#include <stdexcept>
+
+namespace tcss::firmware {
+
+using control::JointVec;
+using control::kJoints;
+using control::kTaskDim;
+using drivers::JointSample;
+
+namespace {
+
+JointVec q_of(const JointSample& s) noexcept {
+  JointVec q;
+  for (int j = 0; j < kJoints; ++j)
+    q(j) = s.q_rad(j);
+  return q;
+}
+
+JointVec qd_of(const JointSample& s) noexcept {
+  JointVec qd;
+  for (int j = 0; j < kJoints; ++j)
+    qd(j) = s.qdot_rad_s(j);
+  return qd;
+}
+
+std::int32_t to_lsb(double v, double lsb) noexcept {
+  const double r = std::round(v / lsb);
+  constexpr double kMax = static_cast<double>(std::numeric_limits<std::int32_t>::max());
+  return static_cast<std::int32_t>(std::clamp(r, -kMax, kMax));
+}
+
+}  // namespace
+
+const char* to_string(LawKind k) noexcept {
+  return k == LawKind::kQp ? "qp" : "nullspace";
+}
+
+ControlStage::ControlStage(const control::RobotModel& model, const ControlStageConfig& cfg)
+    : model_(model),
+      cfg_(cfg),
+      port_left_(csm_[0]),
+      port_right_(csm_[1]),
+      server_(port_left_, port_right_, cfg.protocol) {
+  if (!(cfg_.k1 >= 0.0 && cfg_.k1 <= 1.0))
+    throw std::invalid_argument("control: k1 must be in [0, 1]");
+  control::QpLawConfig qc;
+  qc.order = cfg_.qp_order;
+  for (int a = 0; a < control::kArms; ++a)
+    qc.joint_limits[static_cast<std::size_t>(a)] = control::kinematic_limits(model_.arms[a]);
+  if (!qp_.configure(qc))
+    throw std::invalid_argument(std::string("control: QP law: ") + qc.validate());
+  for (int a = 0; a < 2; ++a) {
+    if (!csm_[a].configure(cfg_.thresholds))
+      throw std::invalid_argument(
+          "control: thresholds need 0 <= low < med < high and 0 <= hysteresis < 1");
+    if (!impedance_[a].configure(cfg_.impedance_M, cfg_.impedance_D))
+      throw std::invalid_argument("control: impedance M and D must be positive");
+    if (!nullspace_[a].configure(cfg_.nullspace_K, control::DampingParams{}))
+      throw std::invalid_argument("control: null-space gains must be non-negative");
+    for (int i = 0; i < kTaskDim; ++i) {
+      const control::ReturnLimits& l = i < 3 ? cfg_.return_linear : cfg_.return_angular;
+      if (!returns_[a][static_cast<std::size_t>(i)].configure(control::ReturnMode::kTimeOptimal, l))
+        throw std::invalid_argument("control: return trajectory limits must be positive");
+    }
+    x_ret_[a].setZero();
+    xd_ret_[a].setZero();
+    xdd_ret_[a].setZero();
+    q_k_[a].setZero();
+    qd_k_[a].setZero();
+    prev_qd_ic_[a].setZero();
+  }
+}
+
+void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::ControllerLink& link,
+                        const ObstacleSet* obstacles, const SupervisorOutput& sv,
+                        const std::array<bool, 2>& have_ref, const std::array<JointSample, 2>& ref,
+                        const std::array<bool, 2>& have_sent,
+                        const std::array<JointSample, 2>& last_sent) noexcept {
+  // The arm's state k: the law's own last set point while it modifies, else what was sent last
+  // (the controller's set point, forwarded).
+  std::array<control::ArmReference, 2> qref{};
+  for (int a = 0; a < 2; ++a) {
+    if (!was_modifying_[a]) {
+      const JointSample& s = have_sent[a] ? last_sent[a] : ref[a];
+      q_k_[a] = q_of(s);
+      qd_k_[a] = qd_of(s);
+    }
+    qref[a].q_ic = have_ref[a] ? q_of(ref[a]) : q_k_[a];
+    qref[a].qd_ic = have_ref[a] ? qd_of(ref[a]) : JointVec::Zero();
+    qref[a].qdd_ic = (qref[a].qd_ic - prev_qd_ic_[a]) / dt_s;
+    prev_qd_ic_[a] = qref[a].qd_ic;
+  }
+  // A dual-arm skill (both arms' skills declare a relType, section 6.4): the QP holds the
+  // relative pose of the TCPs it finds when the skill begins (eqs. 6.7–6.8).
+  const bool dual = cfg_.law == LawKind::kQp && server_.dual_arm(0) && server_.dual_arm(1);
+  const bool kin_ok = builder_.build(model_, q_k_, qd_k_, qref, dual, qp_in_);
+  if (dual && !was_dual_) qp_in_.rel.T_rel_ref = qp_in_.rel.T_rel;
+  was_dual_ = dual;
+
+  // Danger field (3.3)–(3.7) of the tick's obstacles, evasive velocities (3.8)–(3.10).
+  int n_points = 0;
+  if (obstacles != nullptr) {
+    for (int i = 0; i < obstacles->count && n_points < kMaxObstaclePoints; ++i)
+      points_[static_cast<std::size_t>(n_points++)] =
+          obstacles->points[static_cast<std::size_t>(i)].r_o_m;
+  }
+  const std::span<const control::Vec3> pts(points_.data(), static_cast<std::size_t>(n_points));
+  std::array<double, 2> cdf{};
+  std::array<JointVec, 2> qd_ev{JointVec::Zero(), JointVec::Zero()};
+  for (int a = 0; a < 2; ++a) {
+    if (kin_ok) {
+      control::evaluate_arm_danger(builder_.now(a), pts, cfg_.k1, danger_[a]);
+      cdf[a] = danger_[a].cdf_max;
+      qd_ev[a] = impedance_[a].step(control::evasive_torques(builder_.now(a), danger_[a]), dt_s);
+    }
+    // A stale sensor board: the arm is at maximum danger (docs/safety.md).
+    if (sv.force_max_danger[a] || !kin_ok) cdf[a] = std::numeric_limits<double>::infinity();
+  }
+
+  // Constraint state machines (section 3.3), then the protocol server (chapter 4).
+  std::array<control::CsmOutput, 2> csm_out{};
+  for (int a = 0; a < 2; ++a) {
+    control::CsmInput in;
+    in.cdf = cdf[a];
+    in.skill_stopped = (a == 0 ? port_left_ : port_right_).path_stopped();
+    in.return_done = return_done_[a];
+    csm_[a].step(in, csm_out[a]);
+    (a == 0 ? port_left_ : port_right_).on_step(csm_out[a]);
+  }
+  auto& rx = link.protocol();
+  n_answers_ = server_.step(t_ns, rx.requests(), rx.pending(), answers_.data(),
+                            static_cast<int>(answers_.size()));
+  rx.clear_tick();
+
+  // Return trajectories (section 6.3) toward the controller's reference of each coordinate.
+  for (int a = 0; a < 2; ++a) {
+    const control::QpArmInput& ai = qp_in_.arm[a];
+    const control::TaskVec xd_k = ai.J * qd_k_[a];
+    for (int i = 0; i < kTaskDim; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      control::ReturnTrajectory& rt = returns_[a][k];
+      return_done_[a][k] = false;
+      if (csm_out[a].return_start[k]) rt.start(ai.x_k[i], xd_k[i]);
+      if (csm_out[a].return_cancel[k]) rt.cancel();
+      if (csm_out[a].rs[k] && rt.active()) {
+        const control::ReturnStep st = rt.step(ai.x_ref[i], ai.xd_ref[i], dt_s);
+        x_ret_[a][i] = st.p;
+        xd_ret_[a][i] = st.v;
+        xdd_ret_[a][i] = st.a;
+        return_done_[a][k] = st.done;
+      } else if (csm_out[a].rs[k]) {
+        return_done_[a][k] = true;
+      }
+    }
+  }
+
+  // The set-point law for the arms whose state machine modifies their set points.
+  record_.qp_relaxation = 0;
+  record_.qp_fallback = false;
+  record_.qp_iterations = 0;
+  const bool any = csm_out[0].modify_set_points || csm_out[1].modify_set_points;
+  // In a dual-arm skill the arms move together: when the law moves one, it moves both.
+  std::array<bool, 2> modify{csm_out[0].modify_set_points || (dual && any),
+                             csm_out[1].modify_set_points || (dual && any)};
+  if (any && kin_ok && cfg_.law == LawKind::kQp) {
+    for (int a = 0; a < 2; ++a) {
+      control::QpArmInput& ai = qp_in_.arm[a];
+      ai.cs = csm_out[a].cs;
+      ai.hard = csm_[a].skill().s_hard;
+      ai.rs = csm_out[a].rs;
+      ai.x_ret = x_ret_[a];
+      ai.xd_ret = xd_ret_[a];
+      ai.xdd_ret = xdd_ret_[a];
+      ai.qd_ev = modify[a] ? qd_ev[a] : JointVec::Zero();
+      if (!modify[a]) ai.cs.fill(1);
+    }
+    qp_.step(qp_in_, dt_s, qp_out_);
+    record_.qp_relaxation = static_cast<std::uint8_t>(qp_out_.relaxation);
+    record_.qp_fallback = qp_out_.fallback;
+    record_.qp_iterations = static_cast<std::uint16_t>(std::min(qp_out_.iterations, 65535));
+    record_.qp_relaxed_total += qp_out_.relaxation > 0 ? 1U : 0U;
+    record_.qp_fallback_total += qp_out_.fallback ? 1U : 0U;
+  }
+  for (int a = 0; a < 2; ++a) {
+    modifying_[a] = modify[a] && kin_ok;
+    if (!modifying_[a]) {
+      was_modifying_[a] = false;
+    } else {
+      JointVec q_next;
+      JointVec qd_next;
+      if (cfg_.law == LawKind::kQp) {
+        q_next = qp_out_.q_ref[a];
+        qd_next = qp_out_.qd_ref[a];
+      } else {
+        control::SetPointInput in;
+        in.q_k = q_k_[a];
+        in.q_ref_ic = qref[a].q_ic;
+        in.qdot_ref_ic = qref[a].qd_ic;
+        in.x_k = builder_.now(a).x_task;
+        in.x_ic = builder_.reference(a).x_task;
+        in.J = builder_.now(a).J_task;
+        in.cs = csm_out[a].cs;
+        in.rs = csm_out[a].rs;
+        in.x_ret = x_ret_[a];
+        in.xdot_ret = xd_ret_[a];
+        in.qdot_ev = qd_ev[a];
+        in.modify = true;
+        control::SetPointOutput o;
+        nullspace_[a].step(in, dt_s, o);
+        q_next = o.q_ref;
+        qd_next = o.qdot_ref;
+      }
+      q_k_[a] = q_next;
+      qd_k_[a] = qd_next;
+      was_modifying_[a] = true;
+      JointSample& s = out_[a];
+      s.seq = ref[a].seq;
+      s.flags = drivers::kJointModified;
+      for (int j = 0; j < kJoints; ++j) {
+        s.q_urad[static_cast<std::size_t>(j)] = to_lsb(q_next(j), drivers::kJointPosLsbRad);
+        s.qdot_urad_s[static_cast<std::size_t>(j)] = to_lsb(qd_next(j), drivers::kJointVelLsbRadS);
+      }
+    }
+    ControlArmRecord& r = record_.arm[a];
+    r.cdf = std::isfinite(cdf[a]) ? cdf[a] : 1e9;
+    r.state = static_cast<std::uint8_t>(csm_out[a].state);
+    r.cs = csm_out[a].cs;
+    r.modified = modifying_[a];
+    r.returns_active = 0;
+    for (bool b : csm_out[a].rs)
+      r.returns_active = static_cast<std::uint8_t>(r.returns_active + (b ? 1 : 0));
+  }
+  record_.protocol_faults = static_cast<std::uint8_t>((server_.faults(0) != 0 ? 1 : 0) |
+                                                      (server_.faults(1) != 0 ? 2 : 0));
+}
+
+}  // namespace tcss::firmware

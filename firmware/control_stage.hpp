@@ -1,0 +1,112 @@
+// The set-point phase of the tick when the avoidance system is active (docs/architecture.md,
+// phase 4): per arm the danger field of the tick's obstacle set (eqs. 3.3–3.7), the evasive
+// velocities (3.8)–(3.10), the constraint state machine (section 3.3), the return trajectories
+// (section 6.3), then the configured set-point law: the QP law of chapter 6 (default) or the
+// null-space law of chapter 5. It also steps the controller protocol's server (chapter 4,
+// firmware/protocol_server.hpp), which activates, advances, suspends and deactivates the
+// constraint state machines.
+//
+// While an arm's state machine is idle the stage leaves the arm alone: the cycle forwards the
+// controller's set points unmodified (eqs. (5.6)–(5.7)), byte for byte as without the stage.
+// Everything is allocated at construction; step() is @rt_safe.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "control/constraints.hpp"
+#include "control/evasion.hpp"
+#include "control/nullspace_law.hpp"
+#include "control/qp_law.hpp"
+#include "control/return_trajectory.hpp"
+#include "control/robot_model.hpp"
+#include "drivers/controller/controller_link.hpp"
+#include "drivers/joint_stream/joint_frame.hpp"
+#include "firmware/protocol_server.hpp"
+#include "firmware/sensing.hpp"
+#include "firmware/supervisor.hpp"
+
+namespace tcss::firmware {
+
+enum class LawKind : std::uint8_t { kQp = 0, kNullSpace = 1 };
+[[nodiscard]] const char* to_string(LawKind k) noexcept;
+
+struct ControlStageConfig {
+  LawKind law = LawKind::kQp;
+  control::QpOrder qp_order = control::QpOrder::kSecondOrder;
+  control::CsmThresholds thresholds{};
+  double k1 = 0.5;  ///< danger field weight of eq. (3.3), in [0, 1]
+  control::JointVec impedance_M = control::JointVec::Constant(1.0);  ///< eq. (3.10)
+  control::JointVec impedance_D = control::JointVec::Constant(10.0);
+  control::ReturnLimits return_linear{1.0, 0.25, 1e-5, 1e-4, false};  ///< m/s², m/s
+  control::ReturnLimits return_angular{2.0, 0.5, 1e-5, 1e-4, true};   ///< rad/s², rad/s
+  control::TaskVec nullspace_K = control::TaskVec::Constant(10.0);
+  ProtocolServerConfig protocol{};
+};
+
+class ControlStage {
+ public:
+  /// `model`: both arms placed in the cell (as the sensing stage uses it). Throws
+  /// std::invalid_argument for an invalid configuration (init time only).
+  ControlStage(const control::RobotModel& model, const ControlStageConfig& cfg);
+
+  /// @rt_safe One tick: `ref` holds the controller's newest set point of each arm (valid where
+  /// have_ref), `last_sent` what the cycle sent last (valid where have_sent), `obstacles` the
+  /// tick's obstacle set (may be null: no sensing), `sv` the supervisor's output.
+  void step(std::int64_t t_ns, double dt_s, drivers::controller::ControllerLink& link,
+            const ObstacleSet* obstacles, const SupervisorOutput& sv,
+            const std::array<bool, 2>& have_ref, const std::array<drivers::JointSample, 2>& ref,
+            const std::array<bool, 2>& have_sent,
+            const std::array<drivers::JointSample, 2>& last_sent) noexcept;
+
+  /// True when this tick's set point of `arm` comes from the law (setpoint(arm)).
+  [[nodiscard]] bool modifying(int arm) const noexcept { return modifying_[arm]; }
+  [[nodiscard]] const drivers::JointSample& setpoint(int arm) const noexcept { return out_[arm]; }
+  /// The protocol answers of this tick.
+  [[nodiscard]] int answer_count() const noexcept { return n_answers_; }
+  [[nodiscard]] const drivers::controller::ProtocolMessage& answer(int i) const noexcept {
+    return answers_[static_cast<std::size_t>(i)];
+  }
+  [[nodiscard]] const ControlRecord& record() const noexcept { return record_; }
+  [[nodiscard]] const ProtocolServer& protocol() const noexcept { return server_; }
+  [[nodiscard]] const control::ConstraintStateMachine& csm(int arm) const noexcept {
+    return csm_[arm];
+  }
+  [[nodiscard]] LawKind law() const noexcept { return cfg_.law; }
+  /// The QP runs the dual-arm problem (6.12 / 6.10) this tick.
+  [[nodiscard]] bool dual() const noexcept { return was_dual_; }
+
+ private:
+  control::RobotModel model_;
+  ControlStageConfig cfg_;
+  std::array<control::ConstraintStateMachine, 2> csm_{};
+  CsmSkillPort port_left_;
+  CsmSkillPort port_right_;
+  ProtocolServer server_;
+  std::array<control::ImpedanceFilter, 2> impedance_{};
+  std::array<std::array<control::ReturnTrajectory, control::kTaskDim>, 2> returns_{};
+  std::array<control::CoordFlags, 2> return_done_{};
+  std::array<control::TaskVec, 2> x_ret_{};
+  std::array<control::TaskVec, 2> xd_ret_{};
+  std::array<control::TaskVec, 2> xdd_ret_{};
+  std::array<control::NullSpaceLaw, 2> nullspace_{};
+  control::QpLaw qp_;
+  control::QpInputBuilder builder_;
+  control::QpLawInput qp_in_{};
+  control::QpLawOutput qp_out_{};
+  std::array<control::ArmDanger, 2> danger_{};
+  std::array<control::Vec3, kMaxObstaclePoints> points_{};
+  std::array<control::JointVec, 2> q_k_{};
+  std::array<control::JointVec, 2> qd_k_{};
+  std::array<control::JointVec, 2> prev_qd_ic_{};
+  std::array<bool, 2> was_modifying_{};
+  bool was_dual_ = false;
+  std::array<bool, 2> modifying_{};
+  std::array<drivers::JointSample, 2> out_{};
+  std::array<drivers::controller::ProtocolMessage, drivers::controller::ProtocolRx::kMaxPerTick>
+      answers_{};
+  int n_answers_ = 0;
+  ControlRecord record_{};
+};
+
+}  // namespace tcss::firmware
