@@ -5,10 +5,13 @@
 // threads.
 #include <gtest/gtest.h>
 
+#include "alloc_counter.hpp"
+
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "control/kinematics.hpp"
 #include "control/robot_model.hpp"
 #include "drivers/controller/controller_link.hpp"
 #include "firmware/control_cycle.hpp"
@@ -241,6 +244,7 @@ TEST_P(DangerRun, DangerSuspendsAndTheTaskStillCompletes) {
   }
   ASSERT_EQ(executing, 500) << "the left arm never executed a skill";
   const int person_from = k;
+  const std::size_t allocs_before = tcss::test::alloc_count();
   int stop_answer_tick = -1;
   int suspended_tick = -1;
   double max_cdf = 0.0;
@@ -263,6 +267,8 @@ TEST_P(DangerRun, DangerSuspendsAndTheTaskStillCompletes) {
       stop_answer_tick = k;
     if (suspended_tick < 0 && cl.rt->suspended()) suspended_tick = k;
   }
+  // the firmware's cycle (sensing, control stage, law, protocol) and the peers: no heap
+  EXPECT_EQ(tcss::test::alloc_count() - allocs_before, 0u);
   EXPECT_GT(max_cdf, control::CsmThresholds{}.cdf_high);
   EXPECT_GT(modified, 0) << "the law never made a set point";
   ASSERT_GE(stop_answer_tick, 0) << "no suspension was requested";
@@ -286,6 +292,64 @@ TEST_P(DangerRun, DangerSuspendsAndTheTaskStillCompletes) {
 
 INSTANTIATE_TEST_SUITE_P(Laws, DangerRun,
                          ::testing::Values(firmware::LawKind::kQp, firmware::LawKind::kNullSpace));
+
+}  // namespace
+}  // namespace tcss
+
+namespace tcss {
+namespace {
+
+// GIVEN the tray task in its dual-arm skill (both arms' requests carry the relType), QP law
+// WHEN a person stands 15 cm from the left TCP for 1.5 s
+// THEN the firmware runs the dual-arm problem (6.12): the law moves both arms, and the
+//      relative pose of the two TCPs in the set points sent stays within 1 mm / 1 mrad of the
+//      pose at the start of the skill; the task completes
+TEST(ProtocolClosedLoop, DualArmSkillHoldsTheTrayWhileEvading) {
+  ClosedLoop cl({"tray_left.mod", "tray_right.mod"});
+  int k = 0;
+  for (; k < 60'000 && !cl.cycle.control()->dual(); ++k)
+    (void)cl.step();
+  ASSERT_TRUE(cl.cycle.control()->dual()) << "the dual-arm skill never started";
+  for (int i = 0; i < 100; ++i, ++k)
+    (void)cl.step();
+  const auto rel_now = [&] {
+    const auto& kin = cl.cycle.sensing()->arm_kinematics();
+    return control::relative_pose(kin[0], kin[1]);
+  };
+  const Eigen::Isometry3d T0 = rel_now();
+  double max_pos = 0.0;
+  double max_rot = 0.0;
+  double max_cdf = 0.0;
+  int modified_both = 0;
+  for (int i = 0; i < 375 && cl.cycle.control()->dual(); ++i, ++k) {
+    firmware::SkeletonFrame f;
+    f.seq = static_cast<std::uint64_t>(k);
+    f.t_sample_ns = cl.clock.now_ns();
+    f.t_publish_ns = cl.clock.now_ns();
+    const control::Vec3 tcp = cl.cycle.sensing()->arm_kinematics()[0].T_world_tcp.translation();
+    f.count = 1;
+    f.points_world_m[0] = {tcp.x(), tcp.y() + 0.15, tcp.z()};
+    ASSERT_TRUE(cl.cycle.sensing()->push_skeleton_from_non_rt(f));
+    const auto& r = cl.step();
+    modified_both += r.control.arm[0].modified && r.control.arm[1].modified ? 1 : 0;
+    max_cdf = std::max(max_cdf, r.control.arm[0].cdf);
+    const Eigen::Isometry3d T = rel_now();
+    max_pos = std::max(max_pos, (T.translation() - T0.translation()).norm());
+    max_rot = std::max(max_rot, control::orientation_error(T0.linear(), T.linear()).norm());
+  }
+  std::printf(
+      "dual-arm evasion: %d ticks both arms moved by the law, relative pose drift "
+      "%.2e m %.2e rad, max CDF %.1f\n",
+      modified_both, max_pos, max_rot, max_cdf);
+  EXPECT_GT(modified_both, 50);
+  EXPECT_GT(max_cdf, control::CsmThresholds{}.cdf_med);  // the person relaxed constraints
+  EXPECT_LT(max_pos, 1e-3);
+  EXPECT_LT(max_rot, 1e-3);
+  for (; k < 150'000 && cl.rt->state() == sim::RunState::kRunning; ++k)
+    (void)cl.step();
+  ASSERT_EQ(cl.rt->state(), sim::RunState::kFinished) << cl.rt->error();
+  EXPECT_EQ(cl.cycle.last_record().faults, 0u);
+}
 
 }  // namespace
 }  // namespace tcss
