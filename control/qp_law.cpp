@@ -154,16 +154,16 @@ void QpLaw::reset() noexcept {
 
 void QpLaw::add_eq_row(const Eigen::Ref<const JointRow>& row, int arm, double rhs) noexcept {
   if (n_eq_ >= kQpMaxEq) return;  // cannot happen: at most 7 + 6 rows (see step)
-  problem_.A.row(n_eq_).setZero();
-  problem_.A.block<1, kJoints>(n_eq_, arm * kJoints) = row;
-  problem_.b(n_eq_) = rhs;
+  A_rows_.row(n_eq_).setZero();
+  A_rows_.block<1, kJoints>(n_eq_, arm * kJoints) = row;
+  b_rows_(n_eq_) = rhs;
   ++n_eq_;
 }
 
 void QpLaw::add_eq_row14(const Eigen::Matrix<double, 1, kQpVars>& row, double rhs) noexcept {
   if (n_eq_ >= kQpMaxEq) return;
-  problem_.A.row(n_eq_) = row;
-  problem_.b(n_eq_) = rhs;
+  A_rows_.row(n_eq_) = row;
+  b_rows_(n_eq_) = rhs;
   ++n_eq_;
 }
 
@@ -177,9 +177,9 @@ void QpLaw::add_cost_row(const Eigen::Ref<const JointRow>& row, int arm, double 
 
 void QpLaw::add_ineq_row(const Eigen::Ref<const JointRow>& row, int arm, double rhs) noexcept {
   if (n_ineq_ >= kQpMaxIneq) return;
-  problem_.C.row(n_ineq_).setZero();
-  problem_.C.block<1, kJoints>(n_ineq_, arm * kJoints) = row;
-  problem_.d(n_ineq_) = rhs;
+  C_rows_.row(n_ineq_).setZero();
+  C_rows_.block<1, kJoints>(n_ineq_, arm * kJoints) = row;
+  d_rows_(n_ineq_) = rhs;
   ++n_ineq_;
 }
 
@@ -231,10 +231,6 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
   // Sizes at their maxima; trimmed below once the rows are counted.
   problem_.Q.setZero(kQpVars, kQpVars);
   problem_.f.setZero(kQpVars);
-  problem_.A.setZero(kQpMaxEq, kQpVars);
-  problem_.b.setZero(kQpMaxEq);
-  problem_.C.setZero(kQpMaxIneq, kQpVars);
-  problem_.d.setZero(kQpMaxIneq);
   problem_.lb.setZero(kQpVars);
   problem_.ub.setZero(kQpVars);
   n_eq_ = 0;
@@ -354,10 +350,11 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
     if (static_cast<int>(s) > static_cast<int>(worst)) worst = s;
   }
 
-  problem_.A.conservativeResize(n_eq_, kQpVars);
-  problem_.b.conservativeResize(n_eq_);
-  problem_.C.conservativeResize(n_ineq_, kQpVars);
-  problem_.d.conservativeResize(n_ineq_);
+  // Only the rows used are copied into the problem.
+  problem_.A = A_rows_.topRows(n_eq_);
+  problem_.b = b_rows_.head(n_eq_);
+  problem_.C = C_rows_.topRows(n_ineq_);
+  problem_.d = d_rows_.head(n_ineq_);
   out.n_eq = n_eq_;
   out.n_ineq = n_ineq_;
 

@@ -228,6 +228,11 @@ class QpLaw {
   QpLawConfig cfg_{};
   LawQpSolver solver_{};
   LawQpProblem problem_{};
+  // Rows as they are built, copied into problem_ once counted.
+  Eigen::Matrix<double, kQpMaxEq, kQpVars, Eigen::RowMajor> A_rows_;
+  Eigen::Matrix<double, kQpMaxEq, 1> b_rows_;
+  Eigen::Matrix<double, kQpMaxIneq, kQpVars, Eigen::RowMajor> C_rows_;
+  Eigen::Matrix<double, kQpMaxIneq, 1> d_rows_;
   LawQpResult result_{};
   std::array<UnilateralLimit, kMaxUnilateralLimits> unilateral_{};
   int n_eq_ = 0;

@@ -7,6 +7,7 @@
 
 #include "alloc_counter.hpp"
 
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
