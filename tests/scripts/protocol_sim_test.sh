@@ -28,6 +28,7 @@ for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
 sleep 0.5  # the boards' first frames: no sensor board is stale when the task starts
 rc=0
 "$bin/tcss-irc5" --run "$src/tasks/estop_button.mod" --channels can --transport sim \
+  --robot "$src/config/robot/yumi.toml" \
   --iface $controller > "$work/irc5.out" 2>&1 || rc=$?
 kill -TERM $fw_pid 2>/dev/null || true
 wait $fw_pid || true
