@@ -2,6 +2,8 @@
 // tests on the YuMi model.
 #include <gtest/gtest.h>
 
+#include "yumi_model.hpp"
+
 #include <cmath>
 #include <random>
 #include <string>
@@ -16,14 +18,7 @@ using namespace tcss;
 using control::JointVec;
 
 const control::RobotModel& yumi() {
-  static const control::RobotModel m = [] {
-    control::RobotModel r;
-    const auto res =
-        control::load_robot_model_file(std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml", r);
-    if (!res.ok()) throw std::runtime_error(res.message());
-    return r;
-  }();
-  return m;
+  return tcss::test::yumi_model();
 }
 
 JointVec random_q(const control::ArmModel& arm, std::mt19937& rng, double margin) {

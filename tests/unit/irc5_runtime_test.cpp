@@ -2,6 +2,8 @@
 // the cooperative fake external computer (sim-bus/irc5_fake_server.hpp).
 #include <gtest/gtest.h>
 
+#include "yumi_model.hpp"
+
 #include <cmath>
 #include <string>
 #include <vector>
@@ -23,14 +25,7 @@ using control::JointVec;
 constexpr std::int64_t kMs = 1'000'000;
 
 const control::RobotModel& yumi() {
-  static const control::RobotModel m = [] {
-    control::RobotModel r;
-    const auto res =
-        control::load_robot_model_file(std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml", r);
-    if (!res.ok()) throw std::runtime_error(res.message());
-    return r;
-  }();
-  return m;
+  return tcss::test::yumi_model();
 }
 
 std::vector<sim::Program> load(std::initializer_list<const char*> names) {

@@ -75,11 +75,8 @@ TEST(KinematicLimits, MalformedLimitsAreRejected) {
             JointBoundStatus::kInvalidLimits);
 }
 
-TEST(KinematicLimits, LongRandomRunsNeverLeaveTheLimits) {
-  // GIVEN joints driven by random evasive velocities, often pushed hard toward a limit, and
-  // asymmetric limits
-  const std::uint64_t seed = 6021;
-  std::mt19937_64 rng(seed);
+/// Asymmetric random limits around zero for seven joints.
+std::array<KinematicLimits, 7> random_asymmetric_limits(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
   std::array<KinematicLimits, 7> lim{};
   for (auto& l : lim) {
@@ -90,6 +87,16 @@ TEST(KinematicLimits, LongRandomRunsNeverLeaveTheLimits) {
     l.qdd_min_radps2 = -2.0 - 3.0 * std::abs(uni(rng));
     l.qdd_max_radps2 = 2.0 + 3.0 * std::abs(uni(rng));
   }
+  return lim;
+}
+
+TEST(KinematicLimits, LongRandomRunsNeverLeaveTheLimits) {
+  // GIVEN joints driven by random evasive velocities, often pushed hard toward a limit, and
+  // asymmetric limits
+  const std::uint64_t seed = 6021;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  const std::array<KinematicLimits, 7> lim = random_asymmetric_limits(rng);
   Eigen::Matrix<double, 7, 1> q = Eigen::Matrix<double, 7, 1>::Zero();
   Eigen::Matrix<double, 7, 1> qd = Eigen::Matrix<double, 7, 1>::Zero();
   Eigen::Matrix<double, 7, 1> lb;
@@ -132,15 +139,7 @@ TEST(KinematicLimits, SecondOrderRandomRunsNeverLeaveTheLimits) {
   const std::uint64_t seed = 7177;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
-  std::array<KinematicLimits, 7> lim{};
-  for (auto& l : lim) {
-    l.q_min_rad = -1.0 - std::abs(uni(rng));
-    l.q_max_rad = 1.0 + std::abs(uni(rng));
-    l.qd_min_radps = -0.5 - std::abs(uni(rng));
-    l.qd_max_radps = 0.5 + std::abs(uni(rng));
-    l.qdd_min_radps2 = -2.0 - 3.0 * std::abs(uni(rng));
-    l.qdd_max_radps2 = 2.0 + 3.0 * std::abs(uni(rng));
-  }
+  const std::array<KinematicLimits, 7> lim = random_asymmetric_limits(rng);
   Eigen::Matrix<double, 7, 1> q = Eigen::Matrix<double, 7, 1>::Zero();
   Eigen::Matrix<double, 7, 1> qd = Eigen::Matrix<double, 7, 1>::Zero();
   Eigen::Matrix<double, 7, 1> lb;

@@ -5,6 +5,8 @@
 // threads.
 #include <gtest/gtest.h>
 
+#include "yumi_model.hpp"
+
 #include "alloc_counter.hpp"
 
 #include <cstdlib>
@@ -32,14 +34,7 @@ namespace {
 namespace ctl = drivers::controller;
 
 const control::RobotModel& yumi() {
-  static const control::RobotModel m = [] {
-    control::RobotModel r;
-    const auto res =
-        control::load_robot_model_file(std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml", r);
-    if (!res.ok()) throw std::runtime_error(res.message());
-    return r;
-  }();
-  return m;
+  return tcss::test::yumi_model();
 }
 
 struct ClosedLoop {

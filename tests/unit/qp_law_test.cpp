@@ -32,6 +32,14 @@ constexpr double kPushFirst = 0.2;
 constexpr double kHardTol = 5e-3;
 constexpr double kHardTolFirst = 5e-3;
 
+/// A pose in front of the robot: elbows out, the TCPs ahead of the body.
+std::array<JointVec, kArms> front_pose() {
+  std::array<JointVec, kArms> q{};
+  q[0] << -1.2, -1.3, 0.6, 0.4, 0.3, 0.6, 0.2;
+  q[1] << 1.2, -1.3, -0.6, 0.4, -0.3, 0.6, -0.2;
+  return q;
+}
+
 void expect_limits(const ArmJointLimits& lim, const JointVec& q, const JointVec& qd,
                    const JointVec& qdd, const std::string& where) {
   for (int j = 0; j < kJoints; ++j) {
@@ -186,11 +194,8 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
   QpLaw law;
   EXPECT_TRUE(law.configure(cfg));
   QpInputBuilder builder;
-  std::array<JointVec, kArms> q{};
+  std::array<JointVec, kArms> q = front_pose();
   std::array<JointVec, kArms> qd{JointVec::Zero(), JointVec::Zero()};
-  // A pose in front of the robot: elbows out, the TCPs ahead of the body.
-  q[0] << -1.2, -1.3, 0.6, 0.4, 0.3, 0.6, 0.2;
-  q[1] << 1.2, -1.3, -0.6, 0.4, -0.3, 0.6, -0.2;
   std::array<ArmReference, kArms> ref{};
   ref[0].q_ic = q[0];
   ref[1].q_ic = q[1];
@@ -345,10 +350,8 @@ TEST_F(QpLawTest, DualArmSkillHoldsTheRelativePose) {
 TEST_F(QpLawTest, BlindHolePegStopsAtTheBottom) {
   for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
     cfg_.order = order;
-    std::array<JointVec, kArms> q{};
+    std::array<JointVec, kArms> q = front_pose();
     std::array<JointVec, kArms> qd{JointVec::Zero(), JointVec::Zero()};
-    q[0] << -1.2, -1.3, 0.6, 0.4, 0.3, 0.6, 0.2;
-    q[1] << 1.2, -1.3, -0.6, 0.4, -0.3, 0.6, -0.2;
     std::array<ArmReference, kArms> ref{};
     ref[0].q_ic = q[0];
     ref[1].q_ic = q[1];
@@ -408,10 +411,8 @@ TEST_F(QpLawTest, UnreachableReferenceIsTrackedWithinTheLimits) {
   cfg_.order = QpOrder::kSecondOrder;
   QpLaw law;
   ASSERT_TRUE(law.configure(cfg_));
-  std::array<JointVec, kArms> q{};
+  std::array<JointVec, kArms> q = front_pose();
   std::array<JointVec, kArms> qd{JointVec::Constant(0.3), JointVec::Constant(-0.3)};
-  q[0] << -1.2, -1.3, 0.6, 0.4, 0.3, 0.6, 0.2;
-  q[1] << 1.2, -1.3, -0.6, 0.4, -0.3, 0.6, -0.2;
   std::array<ArmReference, kArms> ref{};
   ref[0].q_ic = q[0];
   ref[1].q_ic = q[1];
@@ -444,10 +445,8 @@ TEST_F(QpLawTest, StepDoesNotAllocate) {
   QpLaw law;
   ASSERT_TRUE(law.configure(cfg_));
   QpInputBuilder builder;
-  std::array<JointVec, kArms> q{};
+  std::array<JointVec, kArms> q = front_pose();
   std::array<JointVec, kArms> qd{JointVec::Zero(), JointVec::Zero()};
-  q[0] << -1.2, -1.3, 0.6, 0.4, 0.3, 0.6, 0.2;
-  q[1] << 1.2, -1.3, -0.6, 0.4, -0.3, 0.6, -0.2;
   std::array<ArmReference, kArms> ref{};
   ref[0].q_ic = q[0];
   ref[1].q_ic = q[1];
