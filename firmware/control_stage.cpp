@@ -36,6 +36,18 @@ std::int32_t to_lsb(double v, double lsb) noexcept {
 
 }  // namespace
 
+const char* to_string(DangerResponse r) noexcept {
+  switch (r) {
+    case DangerResponse::kEvade:
+      return "evade";
+    case DangerResponse::kStopOnly:
+      return "stop_only";
+    case DangerResponse::kNone:
+      return "none";
+  }
+  return "?";
+}
+
 const char* to_string(LawKind k) noexcept {
   return k == LawKind::kQp ? "qp" : "nullspace";
 }
@@ -126,7 +138,7 @@ void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::Con
   std::array<control::CsmOutput, 2> csm_out{};
   for (int a = 0; a < 2; ++a) {
     control::CsmInput in;
-    in.cdf = cdf[a];
+    in.cdf = cfg_.response == DangerResponse::kNone ? 0.0 : cdf[a];  // the pass-through baseline
     in.skill_stopped = (a == 0 ? port_left_ : port_right_).path_stopped();
     in.return_done = return_done_[a];
     csm_[a].step(in, csm_out[a]);
@@ -167,7 +179,8 @@ void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::Con
   // In a dual-arm skill the arms move together: when the law moves one, it moves both.
   std::array<bool, 2> modify{csm_out[0].modify_set_points || (dual && any),
                              csm_out[1].modify_set_points || (dual && any)};
-  if (any && kin_ok && cfg_.law == LawKind::kQp) {
+  if (cfg_.response != DangerResponse::kEvade) modify = {false, false};  // baselines: forward
+  if (any && kin_ok && cfg_.law == LawKind::kQp && cfg_.response == DangerResponse::kEvade) {
     for (int a = 0; a < 2; ++a) {
       control::QpArmInput& ai = qp_in_.arm[a];
       ai.cs = csm_out[a].cs;

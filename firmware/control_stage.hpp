@@ -31,8 +31,16 @@ namespace tcss::firmware {
 enum class LawKind : std::uint8_t { kQp = 0, kNullSpace = 1 };
 [[nodiscard]] const char* to_string(LawKind k) noexcept;
 
+/// What the stage does about danger. kEvade: the law evades (chapters 5–6). The other two are
+/// baselines to compare with: kStopOnly suspends the skill above CDF_high (section 3.3) but
+/// always forwards the controller's set points (no relaxation, no evasion); kNone forwards
+/// them and never suspends (the stage still answers the controller protocol).
+enum class DangerResponse : std::uint8_t { kEvade = 0, kStopOnly = 1, kNone = 2 };
+[[nodiscard]] const char* to_string(DangerResponse r) noexcept;
+
 struct ControlStageConfig {
   LawKind law = LawKind::kQp;
+  DangerResponse response = DangerResponse::kEvade;
   control::QpOrder qp_order = control::QpOrder::kSecondOrder;
   control::CsmThresholds thresholds{};
   double k1 = 0.5;  ///< danger field weight of eq. (3.3), in [0, 1]

@@ -182,8 +182,10 @@ PersonScript parse_person(const toml::table& t, const std::string& what) {
 
 }  // namespace
 
-control::ModelLoadResult load_people_string(std::string_view text, const std::string& source,
-                                            PeopleScript& out) {
+namespace {
+
+control::ModelLoadResult load_people(std::string_view text, const std::string& source,
+                                     bool whole_file, PeopleScript& out) {
   control::ModelLoadResult r;
   r.file = source;
   try {
@@ -197,7 +199,7 @@ control::ModelLoadResult load_people_string(std::string_view text, const std::st
       r.sentence = "not valid TOML: " + std::string(e.description());
       return r;
     }
-    check_keys(root, {"person"}, "the people file");
+    if (whole_file) check_keys(root, {"person"}, "the people file");
     PeopleScript s;
     if (const toml::node* n = root.get("person")) {
       const toml::array* arr = n->as_array();
@@ -223,6 +225,18 @@ control::ModelLoadResult load_people_string(std::string_view text, const std::st
     r.sentence = "unexpected failure while reading the people file";
   }
   return r;
+}
+
+}  // namespace
+
+control::ModelLoadResult load_people_string(std::string_view text, const std::string& source,
+                                            PeopleScript& out) {
+  return load_people(text, source, true, out);
+}
+
+control::ModelLoadResult load_people_section(std::string_view text, const std::string& source,
+                                             PeopleScript& out) {
+  return load_people(text, source, false, out);
 }
 
 control::ModelLoadResult load_people_file(const std::string& path, PeopleScript& out) {

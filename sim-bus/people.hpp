@@ -50,6 +50,12 @@ struct PeopleScript {
                                                           const std::string& source_name,
                                                           PeopleScript& out);
 
+/// The [[person]] tables of a larger TOML document whose other keys belong to the caller (a
+/// scenario file, docs/scenarios.md); same rules and messages as a people file.
+[[nodiscard]] control::ModelLoadResult load_people_section(std::string_view text,
+                                                           const std::string& source_name,
+                                                           PeopleScript& out);
+
 /// The work cell's fixtures as world boxes (the same boxes the firmware's filter knows).
 void add_cell_fixtures(const control::WorkCellConfig& cell, WorldState& world) noexcept;
 

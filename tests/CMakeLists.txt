@@ -1,7 +1,7 @@
 # Every tests/unit/<name>_test.cpp is one GoogleTest binary; every tests/bench/<name>_bench.cpp
 # one Google Benchmark binary (run by `make bench`, JSON to build/bench/). All land in build/bin/.
 include(GoogleTest)
-set(TCSS_TEST_LIBS tcss_sim tcss_firmware tcss_control tcss_drivers tcss_hal)
+set(TCSS_TEST_LIBS tcss_scenario tcss_sim tcss_firmware tcss_control tcss_drivers tcss_hal)
 
 file(GLOB TCSS_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
 foreach(src IN LISTS TCSS_UNIT_TESTS)

@@ -1,0 +1,11 @@
+# scenario/: closed-loop scenarios (docs/scenarios.md). Sees everything: the firmware's cycle and
+# the simulated world (sim-bus/) run together in one process.
+file(GLOB TCSS_SCENARIO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER TCSS_SCENARIO_SOURCES EXCLUDE REGEX ".*/main_[^/]*\\.cpp$")
+tcss_library(tcss_scenario ${TCSS_INCLUDE_ROOT_scenario} ${TCSS_SCENARIO_SOURCES})
+target_link_libraries(tcss_scenario ${TCSS_LIB_SCOPE} tcss_firmware tcss_sim tcss_control
+                      tcss_drivers tcss_hal nlohmann_json::nlohmann_json)
+
+# The lockstep scenario runner.
+add_executable(tcss-scenario main_scenario.cpp)
+target_link_libraries(tcss-scenario PRIVATE tcss_scenario)

@@ -1,0 +1,90 @@
+// tcss-scenario: runs a closed-loop scenario in lockstep. See `tcss-scenario --help` and
+// docs/scenarios.md.
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include "scenario/lockstep.hpp"
+#include "scenario/scenario_file.hpp"
+
+namespace {
+
+constexpr const char* kUsage = R"(usage: tcss-scenario [options] SCENARIO.toml
+
+Runs a scenario (docs/scenarios.md) in lockstep, in this one process: the emulated IRC5
+running the scenario's task programs, the firmware's 4 ms cycle (sensing with the simulated
+IR boards against the scenario's people and work cell, the control stage with the scenario's
+law) and the emulated axes computer, on in-memory buses and a fake clock, tick after tick,
+until the programs end or duration_s has passed. The same scenario gives the same outputs,
+byte for byte.
+
+Writes into OUT/<scenario name>/:
+  frames.log     every frame on the sensor, controller and axes buses (candump, docs/logs.md)
+  trace.csv      one row per tick: danger, constraint state, set points, distance
+  summary.json   completion, distances, danger, suspensions, skills, faults
+
+options:
+  --out DIR      output directory (default out)
+  --quiet        no summary line on stdout
+  -h, --help     this text
+
+exit status: 0 the programs completed, 1 they did not (failed or out of time), 2 bad input
+(bad scenario file with file:line, unreadable file, bad option)
+)";
+
+int usage_error(const std::string& msg) {
+  std::fprintf(stderr, "tcss-scenario: %s\n(see tcss-scenario --help)\n", msg.c_str());
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out = "out";
+  std::string file;
+  bool quiet = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (a == "--out") {
+      if (i + 1 >= argc) return usage_error("--out needs a directory");
+      out = argv[++i];
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (!a.empty() && a[0] == '-') {
+      return usage_error("unknown option " + a);
+    } else if (file.empty()) {
+      file = a;
+    } else {
+      return usage_error("one scenario file at a time");
+    }
+  }
+  if (file.empty()) return usage_error("no scenario file given");
+  tcss::scenario::Scenario s;
+  const auto r = tcss::scenario::load_scenario_file(file, s);
+  if (!r.ok()) {
+    std::fprintf(stderr, "tcss-scenario: %s\n", r.message().c_str());
+    return 2;
+  }
+  try {
+    const std::string dir = out + "/" + s.name;
+    const tcss::scenario::RunSummary sum = tcss::scenario::run_lockstep(s, dir);
+    if (!quiet) {
+      std::printf(
+          "tcss-scenario: %s (%s law) %s in %.3f s of %.0f s, %d suspension(s), %d "
+          "resumption(s), max danger %.3g / %.3g; %s/\n",
+          s.name.c_str(), tcss::scenario::to_string(s.law),
+          sum.completed ? "completed" : "did not complete",
+          sum.completed ? sum.completion_time_s : static_cast<double>(sum.ticks) * 0.004,
+          s.duration_s, sum.suspensions, sum.resumptions, sum.max_danger[0], sum.max_danger[1],
+          dir.c_str());
+    }
+    return sum.completed ? 0 : 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tcss-scenario: %s\n", e.what());
+    return 2;
+  }
+}
