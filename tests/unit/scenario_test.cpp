@@ -266,3 +266,59 @@ TEST(ScenarioFile, ShippedFilesLoad) {
 
 }  // namespace
 }  // namespace tcss::scenario
+
+namespace tcss::scenario {
+namespace {
+
+// GIVEN the empty cell with sensor board 1 (left arm) silent for 0.5 s from 8 s on: past its
+//       stale timeout (120 ms), short of its lost timeout (1 s)
+// WHEN it runs in lockstep
+// THEN the summary lists the injected fault; while the board is stale the left arm's danger is
+//      forced to maximum (and only then), which suspends the skill; the board comes back, the
+//      skill resumes, no fault is latched and the task completes
+TEST(Scenario, BriefBoardSilenceSuspendsThenRecovers) {
+  Scenario s = load("empty");
+  s.faults.push_back(BoardFault{1, 8.0, 8.5});
+  const RunSummary sum = run_lockstep(s, out_dir("silent-board"));
+  const nlohmann::json j = nlohmann::json::parse(slurp(out_dir("silent-board") + "/summary.json"));
+  ASSERT_EQ(j["faults"]["injected"].size(), 1u);
+  EXPECT_EQ(j["faults"]["injected"][0]["board"], 1);
+  EXPECT_GT(sum.forced_danger_ticks[0], 0);
+  EXPECT_LE(sum.forced_danger_ticks[0], 125);  // at most the 0.5 s of silence
+  EXPECT_EQ(sum.forced_danger_ticks[1], 0);
+  EXPECT_GE(sum.suspensions, 1);
+  EXPECT_EQ(sum.resumptions, sum.suspensions);
+  EXPECT_EQ(sum.firmware_faults, 0u);
+  EXPECT_TRUE(sum.completed);
+}
+
+// GIVEN the same with 1.5 s of silence, past the lost timeout
+// WHEN it runs in lockstep
+// THEN the firmware latches sensor_lost (fault bit 4) and holds the arm: the task does not
+//      complete within the scenario's duration (docs/safety.md)
+TEST(Scenario, LongBoardSilenceLatchesSensorLost) {
+  Scenario s = load("empty");
+  s.duration_s = 15.0;
+  s.faults.push_back(BoardFault{1, 8.0, 9.5});
+  const RunSummary sum = run_lockstep(s, out_dir("lost-board"));
+  EXPECT_NE(sum.firmware_faults & (1u << 4), 0u) << "faults " << sum.firmware_faults;
+  EXPECT_FALSE(sum.completed);
+  EXPECT_EQ(sum.ticks, 15 * 250);
+}
+
+// GIVEN a fault on a board that carries no spot of the robot model
+// WHEN the scenario is run
+// THEN it is refused before the first tick, naming the board
+TEST(Scenario, FaultOnAnUnfittedBoardIsRefused) {
+  Scenario s = load("empty");
+  s.faults.push_back(BoardFault{30, 1.0, 2.0});
+  try {
+    (void)run_lockstep(s, out_dir("unfitted-board"));
+    FAIL() << "accepted a fault on board 30";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("board 30"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace tcss::scenario
