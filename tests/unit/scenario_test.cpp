@@ -108,6 +108,22 @@ TEST(Scenario, DefaultRelaxesSuspendsAndCompletes) {
   EXPECT_EQ(j["resumptions"], j["suspensions"]);
   EXPECT_GT(j["min_distance_m"].get<double>(), 0.0);
   EXPECT_EQ(j["faults"]["firmware_fault_bits"], 0);
+  // the left arm's constraints are first relaxed during the dual-arm skill (skill 2)
+  std::ifstream trace(out_dir("default") + "/trace.csv");
+  std::string line;
+  std::getline(trace, line);
+  double first_relaxed = -1.0;
+  while (first_relaxed < 0 && std::getline(trace, line)) {
+    std::stringstream row(line);
+    std::string t;
+    std::string cell;
+    std::getline(row, t, ',');
+    for (int col = 1; col <= 5; ++col)
+      std::getline(row, cell, ',');  // cell ends as cs_l
+    if (cell.find('0') != std::string::npos) first_relaxed = std::stod(t);
+  }
+  EXPECT_GT(first_relaxed, j["skills"]["left"][1]["start_s"].get<double>());
+  EXPECT_LT(first_relaxed, j["skills"]["left"][1]["end_s"].get<double>());
   // the people cost time: later than the empty cell
   const nlohmann::json e = run("empty", "empty-ref");
   EXPECT_GT(j["completion_time_s"].get<double>(), e["completion_time_s"].get<double>());
