@@ -60,6 +60,8 @@ ControlStage::ControlStage(const control::RobotModel& model, const ControlStageC
       server_(port_left_, port_right_, cfg.protocol) {
   if (!(cfg_.k1 >= 0.0 && cfg_.k1 <= 1.0))
     throw std::invalid_argument("control: k1 must be in [0, 1]");
+  if (cfg_.obstacle_memory_ns < 0 || cfg_.obstacle_memory_ns > 1'000'000'000)
+    throw std::invalid_argument("control: the obstacle memory must be 0 to 1 s");
   control::QpLawConfig qc;
   qc.order = cfg_.qp_order;
   for (int a = 0; a < control::kArms; ++a)
@@ -115,11 +117,26 @@ void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::Con
   was_dual_ = dual;
 
   // Danger field (3.3)–(3.7) of the tick's obstacles, evasive velocities (3.8)–(3.10).
+  // The tick's camera points as they are (the sensing phase already holds a camera frame for
+  // its maximum age); IR points go through the obstacle memory.
   int n_points = 0;
   if (obstacles != nullptr) {
-    for (int i = 0; i < obstacles->count && n_points < kMaxObstaclePoints; ++i)
-      points_[static_cast<std::size_t>(n_points++)] =
-          obstacles->points[static_cast<std::size_t>(i)].r_o_m;
+    for (int i = 0; i < obstacles->count; ++i) {
+      const ObstaclePoint& p = obstacles->points[static_cast<std::size_t>(i)];
+      if (p.source == ObstacleSource::kIrSpot) {
+        memory_[static_cast<std::size_t>(memory_next_)] = p.r_o_m;
+        memory_t_[static_cast<std::size_t>(memory_next_)] = t_ns;
+        memory_next_ = (memory_next_ + 1) % kMemoryPoints;
+      } else if (n_points < kMaxObstaclePoints) {
+        points_[static_cast<std::size_t>(n_points++)] = p.r_o_m;
+      }
+    }
+  }
+  // Newest first, so the bound on the points drops the oldest.
+  for (int n = 1; n <= kMemoryPoints && n_points < kMaxObstaclePoints; ++n) {
+    const auto i = static_cast<std::size_t>((memory_next_ - n + kMemoryPoints) % kMemoryPoints);
+    if (memory_t_[i] == 0 || t_ns - memory_t_[i] > cfg_.obstacle_memory_ns) break;
+    points_[static_cast<std::size_t>(n_points++)] = memory_[i];
   }
   const std::span<const control::Vec3> pts(points_.data(), static_cast<std::size_t>(n_points));
   std::array<double, 2> cdf{};

@@ -44,6 +44,11 @@ struct ControlStageConfig {
   control::QpOrder qp_order = control::QpOrder::kSecondOrder;
   control::CsmThresholds thresholds{};
   double k1 = 0.5;  ///< danger field weight of eq. (3.3), in [0, 1]
+  /// How long an IR spot's obstacle point stays in the danger field after its reading. A spot
+  /// measures every 38 ± 10 ms (the Sharp GP2Y0A21YK, docs/sensor-model.md) and its board
+  /// sends only new readings, so a tick sees few of them; without a memory the danger would
+  /// flicker between reading ticks and zero. 50 ms keeps every spot's latest reading in view.
+  std::int64_t obstacle_memory_ns = 50'000'000;
   control::JointVec impedance_M = control::JointVec::Constant(1.0);  ///< eq. (3.10)
   control::JointVec impedance_D = control::JointVec::Constant(10.0);
   control::ReturnLimits return_linear{1.0, 0.25, 1e-5, 1e-4, false};  ///< m/s², m/s
@@ -104,6 +109,11 @@ class ControlStage {
   control::QpLawOutput qp_out_{};
   std::array<control::ArmDanger, 2> danger_{};
   std::array<control::Vec3, kMaxObstaclePoints> points_{};
+  /// IR obstacle points of the last obstacle_memory_ns, oldest overwritten first.
+  static constexpr int kMemoryPoints = 512;
+  std::array<control::Vec3, kMemoryPoints> memory_{};
+  std::array<std::int64_t, kMemoryPoints> memory_t_{};
+  int memory_next_ = 0;
   std::array<control::JointVec, 2> q_k_{};
   std::array<control::JointVec, 2> qd_k_{};
   std::array<control::JointVec, 2> prev_qd_ic_{};

@@ -79,8 +79,12 @@ void ProtocolServer::advance(Arm& a, std::int64_t t_ns) noexcept {
 void ProtocolServer::handle(Arm& a, const ProtocolMessage& req, std::int64_t t_ns,
                             ProtocolMessage& ans) noexcept {
   ++counters_.requests;
-  a.last_request_ns = t_ns;
-  a.faults &= static_cast<std::uint8_t>(~kFaultPollTimeout);
+  // The main computer's routine serves both arms (one client, section 4.3): a request of
+  // either arm shows it is alive, so the watchdog of both is fed.
+  for (Arm& x : arms_) {
+    x.last_request_ns = t_ns;
+    x.faults &= static_cast<std::uint8_t>(~kFaultPollTimeout);
+  }
 
   ProtocolStatus status = ProtocolStatus::kOk;
   bool done = false;
