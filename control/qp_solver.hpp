@@ -397,7 +397,7 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
         best = j;
       }
     }
-    const double norm = std::sqrt(best_norm2);
+    const double norm = std::sqrt(std::max(best_norm2, 0.0));  // the loop ran at least once
     if (k == 0) pivot0 = norm;
     if (!(norm > settings_.rank_tol * pivot0) || norm == 0.0) break;
     if (best != k) {

@@ -74,7 +74,8 @@ std::string resolve_default(const char* rel) {
   if (n > 0) {
     exe[n] = '\0';
     std::string dir(exe);
-    dir = dir.substr(0, dir.rfind('/'));
+    const std::size_t slash = dir.rfind('/');
+    if (slash != std::string::npos) dir.resize(slash);
     const std::string p = dir + "/../../" + rel;
     if (file_exists(p)) return p;
   }
