@@ -2,6 +2,9 @@
 // docs/scenarios.md.
 #include <cstdio>
 #include <exception>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
 
 #include "scenario/lockstep.hpp"
@@ -26,6 +29,10 @@ Writes into OUT/<scenario name>/:
 options:
   --out DIR      output directory (default out)
   --quiet        no summary line on stdout
+  --no-baselines do not also run the scenario with avoidance off and stop-only (by default
+                 they run after a qp or nullspace scenario; their figures go into
+                 summary.json "baselines", their outputs into baselines/off/ and
+                 baselines/stop_only/)
   -h, --help     this text
 
 exit status: 0 the programs completed, 1 they did not (failed or out of time), 2 bad input
@@ -43,6 +50,7 @@ int main(int argc, char** argv) {
   std::string out = "out";
   std::string file;
   bool quiet = false;
+  bool baselines = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -54,6 +62,8 @@ int main(int argc, char** argv) {
       out = argv[++i];
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--no-baselines") {
+      baselines = false;
     } else if (!a.empty() && a[0] == '-') {
       return usage_error("unknown option " + a);
     } else if (file.empty()) {
@@ -81,6 +91,42 @@ int main(int argc, char** argv) {
           sum.completed ? sum.completion_time_s : static_cast<double>(sum.ticks) * 0.004,
           s.duration_s, sum.suspensions, sum.resumptions, sum.max_danger[0], sum.max_danger[1],
           dir.c_str());
+    }
+    if (baselines && (s.law == tcss::scenario::ScenarioLaw::kQp ||
+                      s.law == tcss::scenario::ScenarioLaw::kNullSpace)) {
+      // The same scenario with avoidance off and with stop-only (docs/scenarios.md), side by
+      // side in summary.json; their own outputs go to baselines/<policy>/.
+      nlohmann::ordered_json b;
+      for (const auto law :
+           {tcss::scenario::ScenarioLaw::kOff, tcss::scenario::ScenarioLaw::kStopOnly}) {
+        tcss::scenario::Scenario bs = s;
+        bs.law = law;
+        const std::string bdir = dir + "/baselines/" + tcss::scenario::to_string(law);
+        const tcss::scenario::RunSummary bsum = tcss::scenario::run_lockstep(bs, bdir);
+        nlohmann::ordered_json j;
+        j["completed"] = bsum.completed;
+        j["completion_time_s"] = bsum.completed ? bsum.completion_time_s : -1.0;
+        j["min_distance_m"] = bsum.min_distance_m;
+        j["suspensions"] = bsum.suspensions;
+        b[tcss::scenario::to_string(law)] = j;
+        if (!quiet) {
+          std::printf(
+              "  baseline %-9s %s in %.3f s, %d suspension(s), min distance %.3f m\n",
+              tcss::scenario::to_string(law), bsum.completed ? "completed" : "did not complete",
+              bsum.completed ? bsum.completion_time_s : static_cast<double>(bsum.ticks) * 0.004,
+              bsum.suspensions, bsum.min_distance_m);
+        }
+      }
+      const std::string path = dir + "/summary.json";
+      nlohmann::ordered_json js;
+      {
+        std::ifstream in(path);
+        js = nlohmann::ordered_json::parse(in);
+      }
+      js["baselines"] = b;
+      std::ofstream o(path);
+      o << js.dump(2) << "\n";
+      if (!o) throw std::runtime_error("cannot write " + path);
     }
     return sum.completed ? 0 : 1;
   } catch (const std::exception& e) {
