@@ -10,53 +10,20 @@
 #include <sstream>
 #include <utility>
 
+#include "control/toml_fields.hpp"
+
 namespace tcss::control {
 namespace {
 
-struct CellFailure {
-  std::uint32_t line = 0;
-  std::uint32_t column = 0;
-  std::string sentence;
-};
-
-[[noreturn]] void fail(const toml::source_region& where, std::string sentence) {
-  throw CellFailure{where.begin.line, where.begin.column, std::move(sentence)};
-}
-
-void check_keys(const toml::table& t, std::initializer_list<const char*> allowed,
-                const std::string& what) {
-  for (auto&& [key, node] : t) {
-    bool known = false;
-    std::string list;
-    for (const char* k : allowed) {
-      known = known || key.str() == k;
-      list += (list.empty() ? "" : ", ") + std::string(k);
-    }
-    if (!known) {
-      fail(key.source(), "unknown key '" + std::string(key.str()) + "' in " + what +
-                             "; the keys allowed there are: " + list);
-    }
-  }
-}
+using toml_fields::check_keys;
+using toml_fields::fail;
+using toml_fields::number;
 
 const toml::node& require(const toml::table& t, const char* key, const std::string& what,
                           const char* hint) {
   const toml::node* n = t.get(key);
   if (n == nullptr) fail(t.source(), what + " has no '" + key + "'; add " + key + " = " + hint);
   return *n;
-}
-
-double number(const toml::node& n, const std::string& what) {
-  double x = 0.0;
-  if (const auto* f = n.as_floating_point()) {
-    x = f->get();
-  } else if (const auto* i = n.as_integer()) {
-    x = static_cast<double>(i->get());
-  } else {
-    fail(n.source(), what + " must be a number");
-  }
-  if (!std::isfinite(x)) fail(n.source(), what + " must be finite");
-  return x;
 }
 
 template <int N>
@@ -183,7 +150,7 @@ ModelLoadResult parse_text(std::string_view text, const std::string& source, Wor
     WorkCellConfig c;
     parse_root(root, c);
     out = std::move(c);
-  } catch (const CellFailure& f) {
+  } catch (const toml_fields::FieldError& f) {
     r.status = ModelLoadStatus::kInvalid;
     r.line = f.line;
     r.column = f.column;

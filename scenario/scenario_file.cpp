@@ -2,6 +2,8 @@
 
 #include <toml++/toml.h>
 
+#include "control/toml_fields.hpp"
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -28,44 +30,9 @@ const char* to_string(ScenarioLaw law) noexcept {
 
 namespace {
 
-struct Failure {
-  std::uint32_t line;
-  std::uint32_t column;
-  std::string sentence;
-};
-
-[[noreturn]] void fail(const toml::source_region& w, std::string s) {
-  throw Failure{w.begin.line, w.begin.column, std::move(s)};
-}
-
-void check_keys(const toml::table& t, std::initializer_list<const char*> allowed,
-                const std::string& what) {
-  for (auto&& [key, node] : t) {
-    bool known = false;
-    std::string list;
-    for (const char* k : allowed) {
-      known = known || key.str() == k;
-      list += (list.empty() ? "" : ", ") + std::string(k);
-    }
-    if (!known) {
-      fail(key.source(), "unknown key '" + std::string(key.str()) + "' in " + what +
-                             "; the keys allowed there are: " + list);
-    }
-  }
-}
-
-double number(const toml::node& n, const std::string& what) {
-  double x = 0.0;
-  if (const auto* f = n.as_floating_point()) {
-    x = f->get();
-  } else if (const auto* i = n.as_integer()) {
-    x = static_cast<double>(i->get());
-  } else {
-    fail(n.source(), what + " must be a number");
-  }
-  if (!std::isfinite(x)) fail(n.source(), what + " must be finite");
-  return x;
-}
+using control::toml_fields::check_keys;
+using control::toml_fields::fail;
+using control::toml_fields::number;
 
 std::string text(const toml::node& n, const std::string& what) {
   const auto* s = n.as_string();
@@ -199,7 +166,7 @@ control::ModelLoadResult load_scenario_string(std::string_view text_in, const st
                                             : sim::load_people_file(s.people_path, s.people);
     if (!pr.ok()) return pr;
     out = std::move(s);
-  } catch (const Failure& f) {
+  } catch (const control::toml_fields::FieldError& f) {
     r.status = control::ModelLoadStatus::kInvalid;
     r.line = f.line;
     r.column = f.column;

@@ -2,6 +2,8 @@
 
 #include <toml++/toml.h>
 
+#include "control/toml_fields.hpp"
+
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -75,49 +77,14 @@ void add_cell_fixtures(const control::WorkCellConfig& cell, WorldState& world) n
 
 namespace {
 
-struct PeopleFailure {
-  std::uint32_t line;
-  std::uint32_t column;
-  std::string sentence;
-};
-
-[[noreturn]] void fail(const toml::source_region& w, std::string s) {
-  throw PeopleFailure{w.begin.line, w.begin.column, std::move(s)};
-}
-
-double number(const toml::node& n, const std::string& what) {
-  double x = 0.0;
-  if (const auto* f = n.as_floating_point()) {
-    x = f->get();
-  } else if (const auto* i = n.as_integer()) {
-    x = static_cast<double>(i->get());
-  } else {
-    fail(n.source(), what + " must be a number");
-  }
-  if (!std::isfinite(x)) fail(n.source(), what + " must be finite");
-  return x;
-}
+using control::toml_fields::check_keys;
+using control::toml_fields::fail;
+using control::toml_fields::number;
 
 Eigen::Vector2d xy(const toml::node& n, const std::string& what) {
   const toml::array* a = n.as_array();
   if (a == nullptr || a->size() != 2) fail(n.source(), what + " must be [x, y] in metres");
   return {number(*a->get(0), what + "[0]"), number(*a->get(1), what + "[1]")};
-}
-
-void check_keys(const toml::table& t, std::initializer_list<const char*> allowed,
-                const std::string& what) {
-  for (auto&& [key, node] : t) {
-    bool known = false;
-    std::string list;
-    for (const char* k : allowed) {
-      known = known || key.str() == k;
-      list += (list.empty() ? "" : ", ") + std::string(k);
-    }
-    if (!known) {
-      fail(key.source(), "unknown key '" + std::string(key.str()) + "' in " + what +
-                             "; the keys allowed there are: " + list);
-    }
-  }
 }
 
 PersonScript parse_person(const toml::table& t, const std::string& what) {
@@ -215,7 +182,7 @@ control::ModelLoadResult load_people(std::string_view text, const std::string& s
       }
     }
     out = std::move(s);
-  } catch (const PeopleFailure& f) {
+  } catch (const control::toml_fields::FieldError& f) {
     r.status = control::ModelLoadStatus::kInvalid;
     r.line = f.line;
     r.column = f.column;
