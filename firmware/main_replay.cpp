@@ -4,6 +4,8 @@
 #include <fstream>
 #include <string>
 
+#include "control/robot_model.hpp"
+#include "control/work_cell.hpp"
 #include "firmware/replay.hpp"
 
 namespace {
@@ -37,6 +39,15 @@ options:
   --outputs PATH      write the produced output frames as a candump log (lockstep)
   --max-diffs N       differences listed in the summary (default 20; all are counted)
   --quiet             no text summary on stdout
+firmware options (lockstep; default: the pass-through firmware, as --no-sensors):
+  --robot PATH        attach the sensing phase and the control stage as tcss-firmware
+                      and a scenario run do: robot model with the spot layout
+                      (docs/robot-model.md; default config/robot/yumi.toml)
+  --cell PATH         ... and work cell (docs/work-cell.md; default config/cell/default.toml);
+                      either option attaches both
+  --law L             the control stage's reaction to danger: qp (default), nullspace,
+                      off (set points forwarded, the scenario baseline) or stop_only
+  --no-control        sensing only, no control stage (set points pass through)
 realtime options:
   --transport T       socketcan | sim | auto (default auto: socketcan when the controller
                       interface exists, else sim)
@@ -76,6 +87,10 @@ int main(int argc, char** argv) {
   std::string json_path;
   std::string log_path;
   std::string transport = "auto";
+  std::string robot_path;
+  std::string cell_path;
+  bool control_on = true;
+  bool law_given = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -138,6 +153,27 @@ int main(int argc, char** argv) {
       opt.max_diffs = static_cast<std::size_t>(n);
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--robot") {
+      robot_path = value();
+    } else if (a == "--cell") {
+      cell_path = value();
+    } else if (a == "--law") {
+      const std::string v = value();
+      law_given = true;
+      opt.control.response = firmware::DangerResponse::kEvade;
+      if (v == "qp") {
+        opt.control.law = firmware::LawKind::kQp;
+      } else if (v == "nullspace") {
+        opt.control.law = firmware::LawKind::kNullSpace;
+      } else if (v == "off") {
+        opt.control.response = firmware::DangerResponse::kNone;
+      } else if (v == "stop_only") {
+        opt.control.response = firmware::DangerResponse::kStopOnly;
+      } else {
+        usage_error("--law must be qp, nullspace, off or stop_only, not '" + v + "'");
+      }
+    } else if (a == "--no-control") {
+      control_on = false;
     } else if (a == "--realtime") {
       realtime = true;
     } else if (a == "--transport") {
@@ -175,6 +211,30 @@ int main(int argc, char** argv) {
     usage_error("--transport must be socketcan, sim or auto, not '" + transport + "'");
   }
   if (realtime && !opt.outputs_path.empty()) usage_error("--outputs is for lockstep replays");
+  const bool wired = !robot_path.empty() || !cell_path.empty();
+  if (realtime && (wired || law_given || !control_on)) {
+    usage_error(
+        "--robot, --cell, --law and --no-control are for lockstep replays (in realtime "
+        "mode the running tcss-firmware has its own)");
+  }
+  if (!wired && (law_given || !control_on)) {
+    usage_error("--law and --no-control need the sensing phase: give --robot and/or --cell");
+  }
+  if (wired) {
+    // Init time, as tcss-firmware: the model placed in the cell; a bad file is bad input.
+    if (robot_path.empty()) robot_path = control::kDefaultRobotModelPath;
+    if (cell_path.empty()) cell_path = control::kDefaultWorkCellPath;
+    control::ModelLoadResult res = control::load_robot_model_file(robot_path, opt.sensing.robot);
+    if (!res.ok()) usage_error(res.message());
+    control::WorkCellConfig cell;
+    res = control::load_work_cell_file(cell_path, cell);
+    if (!res.ok()) usage_error(res.message());
+    control::apply_robot_base(cell.T_world_robot, opt.sensing.robot);
+    opt.sensing.cell = cell.cell;
+    opt.sensing.filter_tolerance_m = cell.filter_tolerance_m;
+    opt.sensing.enabled = true;
+    opt.control_enabled = control_on;
+  }
 
   firmware::ReplayReport report;
   std::string error;

@@ -14,6 +14,7 @@
 
 #include "drivers/axes/axes_link.hpp"
 #include "drivers/controller/controller_link.hpp"
+#include "drivers/controller/protocol_frames.hpp"
 #include "drivers/ir_board/ir_board.hpp"
 #include "drivers/joint_stream/joint_frame.hpp"
 #include "firmware/runtime.hpp"
@@ -48,6 +49,12 @@ std::vector<KnownFrame> make_known_frames() {
   };
   add_table(drivers::controller::kFrames);
   add_table(drivers::axes::kFrames);
+  // The protocol's Instruction / value / string channels (requests in, answers out).
+  for (const drivers::FrameSpec& f : drivers::controller::kProtocolFrames) {
+    v.push_back({static_cast<int>(f.bus), f.id, std::strcmp(f.sender, "TCSS") == 0,
+                 drivers::controller::kProtocolSignals,
+                 std::size(drivers::controller::kProtocolSignals)});
+  }
   // The sensor boards: the table lists boards 0 and 1; every board b uses ID + b.
   namespace ir = drivers::ir_board;
   for (int b = 0; b < ir::kMaxBoards; ++b) {
@@ -149,9 +156,19 @@ void describe_difference(int bus, const hal::CanFrame& rec, const hal::CanFrame&
 bool e2e_only(int bus, const hal::CanFrame& rec, const hal::CanFrame& prod) {
   const KnownFrame* k = find_known(bus, rec);
   if (k == nullptr || rec.len != prod.len || rec.flags != prod.flags) return false;
+  // Every byte outside the counter and CRC (signals or not: the protocol's strings) equal.
+  std::array<bool, 64> check{};
+  bool any = false;
   for (std::size_t i = 0; i < k->signal_count; ++i) {
     const drivers::SignalSpec& s = k->signals[i];
-    if (!is_check_field(s.name) && signal_value(rec, s) != signal_value(prod, s)) return false;
+    if (!is_check_field(s.name)) continue;
+    any = true;
+    for (int bit = s.start_bit; bit < s.start_bit + s.bits && bit / 8 < 64; ++bit)
+      check[static_cast<std::size_t>(bit / 8)] = true;
+  }
+  if (!any) return false;
+  for (std::size_t b = 0; b < rec.len && b < check.size(); ++b) {
+    if (!check[b] && rec.data[b] != prod.data[b]) return false;
   }
   return true;
 }
@@ -405,8 +422,13 @@ hal::CandumpReaderOptions reader_options(const ReplayOptions& opt) {
 /// buses and a fake clock. The cycle sends through one endpoint per bus; a second endpoint on
 /// each bus captures whatever it sends.
 struct LockstepFirmware {
-  explicit LockstepFirmware(const CycleConfig& cfg)
-      : cycle(cfg, {&rings[0], &rings[1], &rings[2]}, *tx[2], telemetry, nullptr) {}
+  explicit LockstepFirmware(const ReplayOptions& opt)
+      : cycle(opt.cycle, {&rings[0], &rings[1], &rings[2]}, *tx[2], telemetry, nullptr) {
+    if (opt.sensing.enabled) cycle.attach_sensing(opt.sensing);
+    if (opt.sensing.enabled && opt.control_enabled) {
+      cycle.attach_control(opt.sensing.robot, opt.control, tx[1]);
+    }
+  }
 
   hal::FakeClock clock{0};
   std::array<hal::MemoryCanHub, kBuses> hubs{hal::MemoryCanHub{"sensor", clock},
@@ -480,6 +502,13 @@ int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int6
   const std::int64_t t_wall0 = hal::monotonic_now_ns();
   rep.mode = "lockstep";
   rep.log = reader.name();
+  rep.firmware = "pass-through";
+  if (opt.sensing.enabled) {
+    rep.firmware = opt.control_enabled
+                       ? std::string("sensing, control ") + to_string(opt.control.law) + " (" +
+                             to_string(opt.control.response) + ")"
+                       : std::string("sensing");
+  }
   const std::int64_t period = opt.cycle.period_ns;
   if (period <= 0) {
     error = "the period must be positive";
@@ -513,7 +542,7 @@ int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int6
   }
   rep.t_tick0_ns = t0;
 
-  auto fw = std::make_unique<LockstepFirmware>(opt.cycle);
+  auto fw = std::make_unique<LockstepFirmware>(opt);
   hal::PeriodicTimer timer(fw->clock, period, period / 4, 3);
   fw->clock.set_ns(t0 - period);
   timer.start(t0);
@@ -897,6 +926,7 @@ std::string replay_json(const ReplayReport& r) {
   json j = {
       {"mode", r.mode},
       {"log", r.log},
+      {"firmware", r.firmware.empty() ? json(nullptr) : json(r.firmware)},
       {"result", r.bad_input ? "bad_input" : (r.identical() ? "identical" : "differs")},
       {"lines",
        {{"read", r.read.lines_read},
@@ -955,6 +985,7 @@ std::string replay_text(const ReplayReport& r) {
                 r.inputs, r.recorded_outputs, r.produced_outputs, r.ignored);
   s += b;
   if (r.mode == "lockstep") {
+    s += "  firmware: " + r.firmware + "\n";
     std::snprintf(b, sizeof b,
                   "  ticks: %" PRIu64
                   " of %.3f ms from %s (log time, grid: %s), %.2f s of log in "

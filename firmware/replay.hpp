@@ -23,6 +23,8 @@
 #include <vector>
 
 #include "firmware/control_cycle.hpp"
+#include "firmware/control_stage.hpp"
+#include "firmware/sensor_path.hpp"
 #include "hal/bus_factory.hpp"
 #include "hal/candump_log.hpp"
 
@@ -65,6 +67,12 @@ struct ReplayOptions {
   std::size_t max_diffs = 20;  ///< differences kept in the report (all are counted)
   std::string outputs_path;    ///< write the produced outputs as a candump log ("" = no)
   std::size_t max_kept_messages = 20;
+  /// Lockstep: the sensing phase (robot model placed in the cell, work cell) and the control
+  /// stage, wired as tcss-firmware wires them with --robot/--cell and as a scenario run does
+  /// (docs/scenarios.md). Off by default: the pass-through firmware of --no-sensors.
+  SensingConfig sensing{};
+  bool control_enabled = false;  ///< needs sensing.enabled; answers go out on the controller bus
+  ControlStageConfig control{};
 };
 
 /// Real-time mode: where the frames go.
@@ -110,7 +118,10 @@ struct ReplayLateness {
 };
 
 struct ReplayReport {
-  std::string mode;        ///< "lockstep" or "realtime"
+  std::string mode;  ///< "lockstep" or "realtime"
+  /// Lockstep: what ran in the cycle: "pass-through", "sensing" or "sensing, control <law>
+  /// (<response>)"; realtime: empty (the firmware runs elsewhere).
+  std::string firmware;
   bool bad_input = false;  ///< the replay stopped at bad input (the counts are up to there)
   std::string log;
   hal::CandumpReadStats read{};  ///< the reader's counts (lines read, skipped per reason)

@@ -384,6 +384,12 @@ TEST(Replay, FramesAreClassifiedByTheDriversTables) {
   EXPECT_EQ(classify_replay_frame(2, f), FrameRole::kInput);
   f.id = 0x080;
   EXPECT_EQ(classify_replay_frame(1, f), FrameRole::kUnknown);
+  // The protocol channels: requests in, answers out, on the controller bus only.
+  f.id = 0x111;
+  EXPECT_EQ(classify_replay_frame(1, f), FrameRole::kInput);
+  f.id = 0x118;
+  EXPECT_EQ(classify_replay_frame(1, f), FrameRole::kOutput);
+  EXPECT_EQ(classify_replay_frame(2, f), FrameRole::kUnknown);
   f.id = 0x31F;
   f.flags = 0;
   f.len = 8;

@@ -1,0 +1,94 @@
+// A lockstep scenario run replays to identical outputs (docs/replay.md): the replay attaches the
+// sensing phase and the control stage as the scenario runner does, and then every output of
+// the firmware — the set points on the axes bus and the protocol answers on the controller bus
+// — comes out again; without them it does not. (tests/scripts/replay_scenario_test.sh does the
+// same for the default scenario through tcss-replay.)
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "control/robot_model.hpp"
+#include "control/work_cell.hpp"
+#include "firmware/replay.hpp"
+#include "scenario/lockstep.hpp"
+#include "scenario/scenario_file.hpp"
+
+namespace tcss::firmware {
+namespace {
+
+std::string out_dir(const std::string& tag) {
+  return std::string(TCSS_BINARY_DIR) + "/test-out/replay_scenario/" + tag;
+}
+
+ReplayOptions scenario_options(const scenario::Scenario& s, bool sensing, bool control_on) {
+  ReplayOptions o;
+  o.map = {{"sensor", 0}, {"controller", 1}, {"axes", 2}};
+  if (!sensing) return o;
+  control::ModelLoadResult r = control::load_robot_model_file(s.robot_path, o.sensing.robot);
+  EXPECT_TRUE(r.ok()) << r.message();
+  control::WorkCellConfig cell;
+  r = control::load_work_cell_file(s.cell_path, cell);
+  EXPECT_TRUE(r.ok()) << r.message();
+  control::apply_robot_base(cell.T_world_robot, o.sensing.robot);
+  o.sensing.cell = cell.cell;
+  o.sensing.filter_tolerance_m = cell.filter_tolerance_m;
+  o.sensing.enabled = true;
+  o.control_enabled = control_on;
+  return o;
+}
+
+class ReplayScenario : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const auto r =
+        scenario::load_scenario_file(std::string(TCSS_SOURCE_DIR) + "/scenarios/empty.toml", scen_);
+    ASSERT_TRUE(r.ok()) << r.message();
+    summary_ = scenario::run_lockstep(scen_, out_dir("empty"));
+    ASSERT_TRUE(summary_.completed);
+  }
+  static std::string log() { return out_dir("empty") + "/frames.log"; }
+  static scenario::Scenario scen_;
+  static scenario::RunSummary summary_;
+};
+scenario::Scenario ReplayScenario::scen_;
+scenario::RunSummary ReplayScenario::summary_;
+
+TEST_F(ReplayScenario, WithSensingAndControlEveryOutputComesOutAgain) {
+  ReplayReport rep;
+  std::string err;
+  ASSERT_EQ(replay_lockstep(log(), scenario_options(scen_, true, true), rep, err), kReplayIdentical)
+      << err << replay_text(rep);
+  EXPECT_EQ(rep.firmware, "sensing, control qp (evade)");
+  EXPECT_EQ(rep.total.differing, 0u);
+  EXPECT_EQ(rep.total.missing, 0u);
+  EXPECT_EQ(rep.total.extra, 0u);
+  EXPECT_EQ(rep.total.identical, rep.recorded_outputs);
+  EXPECT_GT(rep.recorded_per_bus[2], 0u);  // set points
+  EXPECT_GT(rep.recorded_per_bus[1], 0u);  // protocol answers
+  EXPECT_GT(rep.inputs_per_bus[0], 0u);    // IR board frames
+  EXPECT_EQ(rep.lines_used(), summary_.frames_logged);
+  EXPECT_EQ(rep.ignored, 0u);
+  EXPECT_EQ(rep.firmware_faults, 0u);
+}
+
+TEST_F(ReplayScenario, WithoutTheControlStageTheAnswersAreMissing) {
+  ReplayReport rep;
+  std::string err;
+  ASSERT_EQ(replay_lockstep(log(), scenario_options(scen_, true, false), rep, err), kReplayDiffers)
+      << err;
+  EXPECT_EQ(rep.firmware, "sensing");
+  EXPECT_EQ(rep.per_bus[1].missing, rep.recorded_per_bus[1]);
+  EXPECT_EQ(rep.produced_per_bus[1], 0u);
+}
+
+TEST_F(ReplayScenario, ThePassThroughFirmwareDiffers) {
+  ReplayReport rep;
+  std::string err;
+  ASSERT_EQ(replay_lockstep(log(), scenario_options(scen_, false, false), rep, err), kReplayDiffers)
+      << err;
+  EXPECT_EQ(rep.firmware, "pass-through");
+  EXPECT_GT(rep.total.missing + rep.total.differing, 0u);
+}
+
+}  // namespace
+}  // namespace tcss::firmware
