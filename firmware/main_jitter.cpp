@@ -1,13 +1,16 @@
 // tcss-jitter: one measurement segment of `make jitter` (scripts/jitter.sh, docs/timing.md).
-// Runs the firmware's real-time runner (its rx, control and telemetry tasks, the real cycle)
-// against the emulated peers started by the script, with per-phase CPU timing on, and writes
-// per-tick data for the report:
+// Runs the firmware's real-time runner (its rx, control and telemetry tasks, the real cycle
+// with the sensing phase and the control stage attached) against the emulated peers started by
+// the script, with per-phase CPU timing on, and writes per-tick data for the report:
 //
 //   DIR/ticks.csv      one row per tick: wake-up latency, execution time, per-phase wall and
 //                      thread CPU time, deadline miss / catch-up / skipped flags
 //   DIR/setpoints.csv  one row per forwarded set point: its controller frame's time on the
 //                      controller bus, the forwarded frame's time on the axes bus, and the due
 //                      time of the tick that forwarded it
+//   DIR/sensor.csv     one row per sensor-board reading frame: its time on the sensor bus, the
+//                      due time of the tick that consumed it and the time of that tick's first
+//                      set-point frame on the axes bus
 //   DIR/summary.json   the firmware's summary (docs/logs.md) plus the set-point matching counts
 //   DIR/frames.log     the firmware's frame log
 #include <sys/stat.h>
@@ -25,8 +28,11 @@
 #include <thread>
 #include <vector>
 
+#include "control/robot_model.hpp"
+#include "control/work_cell.hpp"
 #include "drivers/axes/axes_link.hpp"
 #include "drivers/controller/controller_link.hpp"
+#include "drivers/ir_board/ir_board.hpp"
 #include "firmware/runtime.hpp"
 #include "hal/clock.hpp"
 
@@ -35,9 +41,12 @@ namespace {
 constexpr const char* kUsage = R"(usage: tcss-jitter --out DIR [options]
 
 One tcss segment of the jitter report (make jitter, docs/timing.md): runs the firmware's
-real-time runner for --duration-s against tcss-sim-controller and tcss-sim-axes (started
-by the caller), with per-phase thread CPU timing, and writes DIR/ticks.csv,
-DIR/setpoints.csv, DIR/summary.json and DIR/frames.log.
+real-time runner for --duration-s with per-phase thread CPU timing, by default with the
+sensing phase and the control stage attached as tcss-firmware runs them, against the peers
+started by the caller (scripts/jitter.sh: the emulated IRC5 running the tray task on the
+controller bus, the simulated IR boards with the default scenario's people, the emulated axes
+computer). Writes DIR/ticks.csv, DIR/setpoints.csv, DIR/sensor.csv, DIR/summary.json and
+DIR/frames.log.
 
 options:
   --out DIR             output directory (required)
@@ -47,6 +56,11 @@ options:
   --axes-bus NAME       (default vcan2)
   --priority N          SCHED_FIFO priority of the control task (default 80)
   --cpu N               pin the control task to CPU N
+  --robot PATH          robot model with the spot layout (default config/robot/yumi.toml)
+  --cell PATH           work cell (default config/cell/default.toml)
+  --law qp|nullspace    set-point law of the control stage (default qp)
+  --no-control          sensing only: set points pass through unmodified
+  --no-sensors          neither sensing nor control (the pass-through firmware)
   --ready-file PATH     created once the firmware runs
   -h, --help            this text
 )";
@@ -84,6 +98,12 @@ Seen seen_of(const tcss::hal::CanFrame& f, std::uint32_t left_id) {
   return s;
 }
 
+/// A sensor board's reading frame seen on the sensor bus.
+struct SensorSeen {
+  int board;
+  std::int64_t t_ns;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -93,6 +113,10 @@ int main(int argc, char** argv) {
   cfg.quiet = true;
   cfg.run_name = "jitter";
   cfg.cycle.phase_cpu_time = true;
+  std::string robot_path = control::kDefaultRobotModelPath;
+  std::string cell_path = control::kDefaultWorkCellPath;
+  bool sensors = true;
+  bool control_on = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -119,6 +143,23 @@ int main(int argc, char** argv) {
       cfg.rt.fifo_priority = std::atoi(value());
     } else if (a == "--cpu") {
       cfg.control_cpu = std::atoi(value());
+    } else if (a == "--robot") {
+      robot_path = value();
+    } else if (a == "--cell") {
+      cell_path = value();
+    } else if (a == "--law") {
+      const std::string v = value();
+      if (v == "qp") {
+        cfg.control.law = firmware::LawKind::kQp;
+      } else if (v == "nullspace") {
+        cfg.control.law = firmware::LawKind::kNullSpace;
+      } else {
+        usage_error("--law must be qp or nullspace, not '" + v + "'");
+      }
+    } else if (a == "--no-control") {
+      control_on = false;
+    } else if (a == "--no-sensors") {
+      sensors = false;
     } else if (a == "--ready-file") {
       cfg.ready_file = value();
     } else {
@@ -126,6 +167,19 @@ int main(int argc, char** argv) {
     }
   }
   if (cfg.out_dir.empty()) usage_error("--out DIR is required");
+  if (sensors) {
+    // Init time, as tcss-firmware: the model placed in the cell; a bad file stops here.
+    control::ModelLoadResult res = control::load_robot_model_file(robot_path, cfg.sensing.robot);
+    if (!res.ok()) usage_error(res.message());
+    control::WorkCellConfig cell;
+    res = control::load_work_cell_file(cell_path, cell);
+    if (!res.ok()) usage_error(res.message());
+    control::apply_robot_base(cell.T_world_robot, cfg.sensing.robot);
+    cfg.sensing.cell = cell.cell;
+    cfg.sensing.filter_tolerance_m = cell.filter_tolerance_m;
+    cfg.sensing.enabled = true;
+    cfg.control_enabled = control_on;
+  }
   ::mkdir(cfg.out_dir.c_str(), 0755);
 
   // Observers of the set-point path, outside the firmware: the controller's frames on the
@@ -139,14 +193,20 @@ int main(int argc, char** argv) {
   hal::CanBusOptions ao = co;
   ao.filters[0] = {drivers::axes::kSetpointLeftId, 0x7FE, false, true};
   auto axs = ctl ? hal::open_can_bus(cfg.transport, cfg.bus_names[2], ao, err) : nullptr;
-  if (!ctl || !axs) {
+  // ... and the sensor boards' reading frames on the sensor bus.
+  hal::CanBusOptions so = co;
+  so.filters[0] = {drivers::ir_board::kReadingBaseId, 0x7E0, false, true};
+  auto sen = axs ? hal::open_can_bus(cfg.transport, cfg.bus_names[0], so, err) : nullptr;
+  if (!ctl || !axs || !sen) {
     std::fprintf(stderr, "tcss-jitter: cannot open the observer buses: %s\n", err.c_str());
     return 1;
   }
   const auto ticks = static_cast<std::size_t>(cfg.duration_s * 1e9 / cfg.cycle.period_ns) + 16;
   std::vector<Seen> ctl_seen, axes_seen;
+  std::vector<SensorSeen> sensor_seen;
   ctl_seen.reserve(2 * ticks + 1024);
   axes_seen.reserve(4 * ticks + 1024);
+  sensor_seen.reserve(16 * ticks + 1024);
   std::atomic<bool> stop{false};
   std::thread observer([&] {
     hal::CanFrame f;
@@ -156,6 +216,9 @@ int main(int argc, char** argv) {
         ctl_seen.push_back(seen_of(f, drivers::controller::kSetpointLeftId));
       while (axs->try_receive(f) == hal::IoResult::kOk)
         axes_seen.push_back(seen_of(f, drivers::axes::kSetpointLeftId));
+      while (sen->try_receive(f) == hal::IoResult::kOk)
+        sensor_seen.push_back(
+            {static_cast<int>(f.id - drivers::ir_board::kReadingBaseId), f.t_rx_ns});
     }
   });
 
@@ -186,6 +249,8 @@ int main(int argc, char** argv) {
     ctl_seen.push_back(seen_of(f, drivers::controller::kSetpointLeftId));
   while (axs->try_receive(f) == hal::IoResult::kOk)
     axes_seen.push_back(seen_of(f, drivers::axes::kSetpointLeftId));
+  while (sen->try_receive(f) == hal::IoResult::kOk)
+    sensor_seen.push_back({static_cast<int>(f.id - drivers::ir_board::kReadingBaseId), f.t_rx_ns});
 
   // ticks.csv
   const auto& recs = store.records();
@@ -242,6 +307,36 @@ int main(int argc, char** argv) {
     }
   }
 
+  // sensor.csv: a board's reading frame on the sensor bus → the first set-point frame the
+  // firmware sent on the axes bus in the tick that consumed it (the first tick due at or after
+  // the frame's time stamp; every tick sends one per arm, forwarded or hold).
+  std::uint64_t readings_in_window = 0, readings_matched = 0;
+  {
+    std::vector<std::int64_t> t_axes;
+    t_axes.reserve(axes_seen.size());
+    for (const Seen& s : axes_seen)
+      t_axes.push_back(s.t_ns);
+    std::sort(t_axes.begin(), t_axes.end());
+    const std::int64_t period = cfg.cycle.period_ns;
+    const std::int64_t t0 =
+        recs.empty()
+            ? 0
+            : recs.front().t_due_ns - static_cast<std::int64_t>(recs.front().tick) * period;
+    const std::int64_t t_end = recs.empty() ? 0 : recs.back().t_due_ns;
+    std::ofstream out(cfg.out_dir + "/sensor.csv");
+    out << "board,t_sensor_ns,t_due_ns,t_axes_ns\n";
+    for (const SensorSeen& s : sensor_seen) {
+      if (recs.empty() || s.t_ns <= recs.front().t_due_ns - period || s.t_ns > t_end) continue;
+      ++readings_in_window;
+      const std::int64_t due = t0 + (s.t_ns - t0 + period - 1) / period * period;
+      const auto it = std::lower_bound(t_axes.begin(), t_axes.end(), due);
+      // The consuming tick's own send: before the next tick is due plus a period of slack.
+      if (it == t_axes.end() || *it >= due + 2 * period) continue;
+      ++readings_matched;
+      out << s.board << ',' << s.t_ns << ',' << due << ',' << *it << "\n";
+    }
+  }
+
   nlohmann::json j = nlohmann::json::parse(firmware::summary_json(cfg, result));
   j["records"] = recs.size();
   j["cpu_clock_read_ns"] = cpu_read_ns;
@@ -251,9 +346,21 @@ int main(int argc, char** argv) {
                     {"hold_frames_seen", holds},
                     {"observer_overflows_controller", ctl->stats().rx_overflows},
                     {"observer_overflows_axes", axs->stats().rx_overflows}};
+  j["sensor_readings"] = {{"seen_in_window", readings_in_window},
+                          {"matched", readings_matched},
+                          {"unmatched", readings_in_window - readings_matched},
+                          {"observer_overflows_sensor", sen->stats().rx_overflows}};
+  j["firmware_setup"] = !cfg.sensing.enabled  ? "pass-through"
+                        : cfg.control_enabled ? std::string("sensing, control ") +
+                                                    firmware::to_string(cfg.control.law)
+                                              : std::string("sensing");
   std::ofstream(cfg.out_dir + "/summary.json") << j.dump(2) << "\n";
-  std::printf("tcss-jitter: %zu ticks, %llu set points matched of %llu\n", recs.size(),
-              static_cast<unsigned long long>(matched),
-              static_cast<unsigned long long>(sent_in_window));
+  std::printf(
+      "tcss-jitter: %zu ticks, %llu set points matched of %llu, %llu sensor readings matched "
+      "of %llu\n",
+      recs.size(), static_cast<unsigned long long>(matched),
+      static_cast<unsigned long long>(sent_in_window),
+      static_cast<unsigned long long>(readings_matched),
+      static_cast<unsigned long long>(readings_in_window));
   return 0;
 }

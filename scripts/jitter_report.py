@@ -75,6 +75,9 @@ def read_tcss(dirs):
     faults = []
     sp = dict(sent_in_window=0, matched=0, unmatched=0, hold_frames_seen=0)
     lat_total, lat_wait, lat_tick = [], [], []
+    sen = dict(seen_in_window=0, matched=0, unmatched=0)
+    sen_total, sen_wait, sen_tick = [], [], []
+    setups = set()
     log_lost = 0
     observer_overflows = 0
     cpu_read = []
@@ -112,7 +115,17 @@ def read_tcss(dirs):
         for k in sp:
             sp[k] += s["setpoints"][k]
         observer_overflows += (s["setpoints"]["observer_overflows_controller"] +
-                               s["setpoints"]["observer_overflows_axes"])
+                               s["setpoints"]["observer_overflows_axes"] +
+                               s["sensor_readings"]["observer_overflows_sensor"])
+        for k in sen:
+            sen[k] += s["sensor_readings"][k]
+        setups.add(s["firmware_setup"])
+        with open(os.path.join(d, "sensor.csv")) as f:
+            for row in csv.DictReader(f):
+                ts, td, ta = int(row["t_sensor_ns"]), int(row["t_due_ns"]), int(row["t_axes_ns"])
+                sen_total.append(ta - ts)
+                sen_wait.append(td - ts)
+                sen_tick.append(ta - td)
         log_lost += s["log"]["frames_lost"]
         cpu_read.append(s["cpu_clock_read_ns"])
         with open(os.path.join(d, "setpoints.csv")) as f:
@@ -145,6 +158,18 @@ def read_tcss(dirs):
         "tick": sample_stats(lat_tick),
         "sum_mismatches": sum(1 for a, b, c in zip(lat_total, lat_wait, lat_tick) if a != b + c),
     }
+    out["sensor_latency_us"] = {
+        "definition": "sensor board's reading frame on the sensor bus -> the first set-point "
+                      "frame the firmware sent on the axes bus in the tick that consumed it "
+                      "(the first tick due at or after the reading), transport time stamps; "
+                      "split into waiting for that tick's due time and the tick's own part",
+        "counts": sen,
+        "total": sample_stats(sen_total),
+        "wait_for_tick": sample_stats(sen_wait),
+        "tick": sample_stats(sen_tick),
+        "sum_mismatches": sum(1 for a, b, c in zip(sen_total, sen_wait, sen_tick) if a != b + c),
+    }
+    out["firmware"] = ", ".join(sorted(setups))
     return out
 
 
@@ -208,11 +233,14 @@ def text(r):
              f"{cfg['cpus']} CPUs)",
              f"period {cfg['period_us']} us, SCHED_FIFO {cfg['priority']}, mlockall; "
              f"{cfg['duration_s_per_tool_and_condition']} s per tool and condition in "
-             f"{cfg['rounds']} A/B rounds of {cfg['segment_s']} s; load: {cfg['load_command']}", ""]
+             f"{cfg['rounds']} A/B rounds of {cfg['segment_s']} s; load: {cfg['load_command']}",
+             f"tcss traffic: scenario {cfg.get('scenario', '-')} (people from "
+             f"{cfg.get('people_from_s', 0)} s of their script)", ""]
     for cond, c in r["conditions"].items():
         t, y = c["tcss"], c["cyclictest"]
         tl, yl = t["wakeup_latency_us"], y["wakeup_latency_us"]
         lines.append(f"== {cond}")
+        lines.append(f"  firmware: {t.get('firmware', '-')}")
         lines.append(f"  wake-up latency (us)      {'samples':>8} {'p50':>7} {'p99':>7} {'p99.9':>7} {'max':>7}")
         for name, b in (("tcss control task", tl), (f"cyclictest {y['version']}", yl)):
             lines.append(f"  {name:<25} {b['samples']:>8} {fmt(b['p50']):>7} {fmt(b['p99']):>7} "
@@ -245,11 +273,19 @@ def text(r):
                      f"{fmt(s['wait_for_tick']['max'])} + the tick {fmt(s['tick']['p50'])}/"
                      f"{fmt(s['tick']['p99'])}/{fmt(s['tick']['max'])}; "
                      f"{s['counts']['matched']} of {s['counts']['sent_in_window']} set points matched")
+        z = t["sensor_latency_us"]
+        lines.append(f"  sensor reading->set point on the axes bus (us): total p50/p99/max "
+                     f"{fmt(z['total']['p50'])}/{fmt(z['total']['p99'])}/{fmt(z['total']['max'])} = "
+                     f"waiting for the tick {fmt(z['wait_for_tick']['p50'])}/"
+                     f"{fmt(z['wait_for_tick']['p99'])}/{fmt(z['wait_for_tick']['max'])} + the tick "
+                     f"{fmt(z['tick']['p50'])}/{fmt(z['tick']['p99'])}/{fmt(z['tick']['max'])}; "
+                     f"{z['counts']['matched']} of {z['counts']['seen_in_window']} readings matched")
         fd = t["frames_dropped"]
         lines.append("  frames dropped: " + ", ".join(
             f"{b} {v['dropped']} (transport overflows {v['transport_overflows']})"
             for b, v in fd["per_bus"].items()) +
-            f"; frame log lost {fd['frame_log_lost']}; telemetry drops {fd['telemetry_drops']}")
+            f"; frame log lost {fd['frame_log_lost']}; telemetry drops {fd['telemetry_drops']}; "
+            f"observer overflows {fd['observer_overflows']}")
         lines.append("")
     return "\n".join(lines) + "\n"
 
@@ -364,6 +400,15 @@ def check(path):
                 need(cond, f"set-point latency {part} has {sp[part]['samples']} samples, not {k['matched']}")
         if sp["sum_mismatches"] != 0:
             need(cond, "set-point latency total != wait + tick for some samples")
+        sl = t["sensor_latency_us"]
+        k = sl["counts"]
+        if k["matched"] + k["unmatched"] != k["seen_in_window"]:
+            need(cond, f"sensor readings: {k}")
+        for part in ("total", "wait_for_tick", "tick"):
+            if sl[part]["samples"] != k["matched"]:
+                need(cond, f"sensor latency {part} has {sl[part]['samples']} samples, not {k['matched']}")
+        if sl["sum_mismatches"] != 0:
+            need(cond, "sensor latency total != wait + tick for some samples")
         if set(t["frames_dropped"]["per_bus"]) != {"sensor", "controller", "axes"}:
             need(cond, "frames dropped not reported for every bus")
         for name in ("p50", "p99", "p999", "max"):

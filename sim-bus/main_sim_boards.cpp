@@ -1,6 +1,10 @@
 // tcss-sim-boards: the infrared sensor boards of both arms on the sensor bus.
+#include <toml++/toml.h>
+
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -21,6 +25,11 @@ constexpr const char* kExtraHelp =
     "  --robot PATH      robot model with the spot layout (default config/robot/yumi.toml)\n"
     "  --cell PATH       work cell: fixtures and robot base (default config/cell/default.toml)\n"
     "  --people PATH     people and their paths (docs/people.md; default: nobody)\n"
+    "  --scenario PATH   the people of a scenario file (docs/scenarios.md): its [[person]]\n"
+    "                    tables or the people file its [scenario] people names; also its\n"
+    "                    robot, cell and seed unless --robot, --cell or --seed are given\n"
+    "  --people-from-s S the people's clock starts at S: at the boards' time t the people\n"
+    "                    are where their script has them at t + S (default 0)\n"
     "  --cone            cast each beam as a 5-ray cone (the Sharp's 12 cm spot at 80 cm)\n"
     "                    instead of one ray\n"
     "  --seed N          noise and timing seed (default 1)\n"
@@ -47,12 +56,62 @@ double to_number(const std::string& opt, const char* v) {
   return d;
 }
 
+/// A path of a scenario file, relative to the file's own directory (as the scenario loader).
+std::string relative_to(const std::string& file, const std::string& p) {
+  if (p.empty() || p[0] == '/') return p;
+  const std::size_t slash = file.rfind('/');
+  return slash == std::string::npos ? p : file.substr(0, slash + 1) + p;
+}
+
+/// What the boards take from a scenario file: its people (inline [[person]] tables, read by
+/// the people loader itself, or the named people file) and its robot, cell and seed.
+struct ScenarioPart {
+  std::string robot, cell, people_file;
+  bool has_seed = false;
+  std::uint64_t seed = 1;
+};
+
+tcss::sim::PeopleScript load_scenario_people(const std::string& path, ScenarioPart& part) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) die(path + ": cannot open the scenario file; check the path");
+  std::ostringstream text;
+  text << in.rdbuf();
+  toml::table root;
+  try {
+    root = toml::parse(text.str(), path);
+  } catch (const toml::parse_error& e) {
+    die(path + ":" + std::to_string(e.source().begin.line) + ":" +
+        std::to_string(e.source().begin.column) + ": " + std::string(e.description()));
+  }
+  const toml::table* sc = root["scenario"].as_table();
+  if (sc == nullptr) die(path + ": not a scenario file (no [scenario] table; docs/scenarios.md)");
+  const auto str = [&](const char* key) {
+    const auto* v = sc->get_as<std::string>(key);
+    return v == nullptr ? std::string() : relative_to(path, v->get());
+  };
+  part.robot = str("robot");
+  part.cell = str("cell");
+  part.people_file = str("people");
+  if (const auto* seed = sc->get_as<std::int64_t>("seed"); seed != nullptr && seed->get() >= 0) {
+    part.has_seed = true;
+    part.seed = static_cast<std::uint64_t>(seed->get());
+  }
+  tcss::sim::PeopleScript people;
+  const tcss::control::ModelLoadResult r =
+      part.people_file.empty() ? tcss::sim::load_people_section(text.str(), path, people)
+                               : tcss::sim::load_people_file(part.people_file, people);
+  if (!r.ok()) die(r.message());
+  return people;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace tcss;
-  std::string axes_bus = "vcan2", robot_path, cell_path, people_path;
+  std::string axes_bus = "vcan2", robot_path, cell_path, people_path, scenario_path;
   bool cone = false;
+  bool seed_given = false;
+  double people_from_s = 0.0;
   std::uint64_t seed = 1;
   double step_ms = 2.0;
   std::vector<Silence> silences;
@@ -71,10 +130,15 @@ int main(int argc, char** argv) {
           cell_path = value();
         } else if (a == "--people") {
           people_path = value();
+        } else if (a == "--scenario") {
+          scenario_path = value();
+        } else if (a == "--people-from-s") {
+          people_from_s = to_number(a, value());
         } else if (a == "--cone") {
           cone = true;
         } else if (a == "--seed") {
           seed = static_cast<std::uint64_t>(to_number(a, value()));
+          seed_given = true;
         } else if (a == "--step-ms") {
           step_ms = to_number(a, value());
           if (step_ms < 0.5 || step_ms > 20) die("--step-ms must be 0.5..20");
@@ -91,6 +155,15 @@ int main(int argc, char** argv) {
         }
         return true;
       });
+  if (!scenario_path.empty() && !people_path.empty()) die("--people and --scenario: give one");
+  sim::PeopleScript people;
+  if (!scenario_path.empty()) {
+    ScenarioPart part;
+    people = load_scenario_people(scenario_path, part);
+    if (robot_path.empty()) robot_path = part.robot;
+    if (cell_path.empty()) cell_path = part.cell;
+    if (!seed_given && part.has_seed) seed = part.seed;
+  }
   if (robot_path.empty()) robot_path = sim::resolve_default_config(control::kDefaultRobotModelPath);
   if (cell_path.empty()) cell_path = sim::resolve_default_config(control::kDefaultWorkCellPath);
   // Init: robot, cell and people; a bad file stops here with file:line and a sentence.
@@ -101,7 +174,6 @@ int main(int argc, char** argv) {
   r = control::load_work_cell_file(cell_path, cell);
   if (!r.ok()) die(r.message());
   control::apply_robot_base(cell.T_world_robot, model);
-  sim::PeopleScript people;
   if (!people_path.empty()) {
     r = sim::load_people_file(people_path, people);
     if (!r.ok()) die(r.message());
@@ -161,7 +233,7 @@ int main(int argc, char** argv) {
       ++with_pose;
     }
     boards.set_measuring(pose);
-    people.world_at(t_s, world);
+    people.world_at(t_s + people_from_s, world);
     (void)boards.step(t.t_wake_ns, q, world, *sensor);
     ++steps;
   }
