@@ -23,7 +23,7 @@ while [ $# -gt 0 ]; do
     --no-load) loads="idle"; shift ;;
     --transport) transport=$2; shift 2 ;;
     --scenario) scenario=$2; shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "jitter.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
