@@ -5,6 +5,9 @@
 // same for the default scenario through tcss-replay.)
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <string>
 
 #include "control/robot_model.hpp"
@@ -16,8 +19,10 @@
 namespace tcss::firmware {
 namespace {
 
+// One directory per process: ctest runs the cases of this file as parallel processes.
 std::string out_dir(const std::string& tag) {
-  return std::string(TCSS_BINARY_DIR) + "/test-out/replay_scenario/" + tag;
+  return std::string(TCSS_BINARY_DIR) + "/test-out/replay_scenario/" + tag + "-" +
+         std::to_string(::getpid());
 }
 
 ReplayOptions scenario_options(const scenario::Scenario& s, bool sensing, bool control_on) {
@@ -45,6 +50,10 @@ class ReplayScenario : public ::testing::Test {
     ASSERT_TRUE(r.ok()) << r.message();
     summary_ = scenario::run_lockstep(scen_, out_dir("empty"));
     ASSERT_TRUE(summary_.completed);
+  }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    std::filesystem::remove_all(out_dir("empty"), ec);
   }
   static std::string log() { return out_dir("empty") + "/frames.log"; }
   static scenario::Scenario scen_;
