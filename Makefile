@@ -4,6 +4,8 @@ BUILD      ?= build
 JOBS       ?= $(shell nproc)
 BUILD_TYPE ?= RelWithDebInfo
 DURATION_S ?= 10
+SCENARIO   ?= scenarios/default.toml
+MODE       ?= realtime
 CTEST_ARGS ?=
 # Tests of code shared between threads, run under ThreadSanitizer by `make tsan`, plus the
 # three-process integration (the firmware's rx, control, telemetry and log-writer threads).
@@ -17,7 +19,7 @@ SOURCES = $(shell git ls-files '*.cpp' '*.hpp' 2>/dev/null || find control hal d
 all: build
 
 help:
-	@echo "make run          run firmware + simulated peers (DURATION_S=$(DURATION_S)), writes out/"
+	@echo "make run          a scenario (SCENARIO=$(SCENARIO), MODE=realtime|lockstep), writes out/<name>/"
 	@echo "make test         build and run every test, including the vcan VM test"
 	@echo "make test-unit    unit, component and integration tests only (no VM)"
 	@echo "make test-vcan    the SocketCAN tests inside a qemu VM"
@@ -48,7 +50,7 @@ test-vcan: deps
 	 else echo "test-vcan: tests/vm/run-vcan-tests.sh not present"; exit 1; fi
 
 run: deps build
-	scripts/run.sh --build $(BUILD) --duration $(DURATION_S)
+	scripts/run.sh --build $(BUILD) --scenario $(SCENARIO) --mode $(MODE)
 
 jitter: deps build
 	scripts/jitter.sh --build $(BUILD) --duration $(DURATION_S)

@@ -47,6 +47,11 @@ options:
                         chapter 6 (default) or the null-space law of chapter 5 (docs/qp-law.md)
   --qp-order first|second  QP formulation: first order (6.4/6.6/6.10) or second-order
                         CLIK (6.11/6.12, default)
+  --danger-response R   evade (default): the law evades and suspends the skill as the
+                        constraint state machine says; stop_only: suspend at CDF_high, never
+                        evade; none: never react to danger (set points forwarded, the
+                        protocol still answered). The last two are the baselines of
+                        docs/scenarios.md, not for use next to people.
   --no-control          no set-point law and no protocol server: set points always pass
                         through unmodified (also implied by --no-sensors)
   --no-mlock            do not lock memory
@@ -174,6 +179,17 @@ int main(int argc, char** argv) {
         cfg.control.qp_order = control::QpOrder::kSecondOrder;
       } else {
         usage_error("--qp-order must be first or second, not '" + v + "'");
+      }
+    } else if (a == "--danger-response") {
+      const std::string v = value();
+      if (v == "evade") {
+        cfg.control.response = firmware::DangerResponse::kEvade;
+      } else if (v == "stop_only") {
+        cfg.control.response = firmware::DangerResponse::kStopOnly;
+      } else if (v == "none") {
+        cfg.control.response = firmware::DangerResponse::kNone;
+      } else {
+        usage_error("--danger-response must be evade, stop_only or none, not '" + v + "'");
       }
     } else if (a == "--no-control") {
       control_on = false;

@@ -41,6 +41,18 @@ void TelemetryStats::add(const CycleRecord& r) noexcept {
       ++max_danger_ticks[static_cast<std::size_t>(a)];
     }
   }
+  for (int a = 0; a < 2; ++a) {
+    const ControlArmRecord& c = r.control.arm[static_cast<std::size_t>(a)];
+    const auto i = static_cast<std::size_t>(a);
+    if (c.cdf < 1e9 && c.cdf > max_cdf[i]) max_cdf[i] = c.cdf;
+    bool relaxed = false;
+    for (const std::uint8_t v : c.cs)
+      relaxed = relaxed || v == 0;
+    relaxed_ticks[i] += relaxed ? 1 : 0;
+    modified_ticks[i] += c.modified ? 1 : 0;
+  }
+  qp_relaxed_ticks += r.control.qp_relaxation != 0 ? 1 : 0;
+  qp_fallback_ticks += r.control.qp_fallback ? 1 : 0;
   latency.add(r.latency_ns);
   exec.add(r.exec_ns);
   last = r;

@@ -50,6 +50,12 @@ struct TelemetryStats {
   std::uint64_t camera_points = 0;
   std::uint64_t no_pose_readings = 0;
   std::array<std::uint64_t, 2> max_danger_ticks{};  ///< per arm: force_max_danger ticks
+  // Control stage (CycleRecord::control), per arm.
+  std::array<double, 2> max_cdf{};                ///< over ticks with a measured danger
+  std::array<std::uint64_t, 2> relaxed_ticks{};   ///< some constraint relaxed (cs = 0)
+  std::array<std::uint64_t, 2> modified_ticks{};  ///< the law made the set point
+  std::uint64_t qp_relaxed_ticks = 0;             ///< the QP needed a relaxation
+  std::uint64_t qp_fallback_ticks = 0;            ///< ... and fell back to braking
   DurationHistogram latency;
   DurationHistogram exec;
   CycleRecord last{};

@@ -9,3 +9,5 @@ target_link_libraries(tcss_scenario ${TCSS_LIB_SCOPE} tcss_firmware tcss_sim tcs
 # The lockstep scenario runner.
 add_executable(tcss-scenario main_scenario.cpp)
 target_link_libraries(tcss-scenario PRIVATE tcss_scenario)
+# --mode realtime starts the tcss-firmware beside it.
+add_dependencies(tcss-scenario tcss-firmware)

@@ -299,9 +299,11 @@ void trace_row(std::FILE* f, double t_s, const firmware::CycleRecord& rec, bool 
   }
 }
 
-void collect_skills(const Rig& r, RunSummary& sum) {
+}  // namespace
+
+void collect_skills(const sim::Irc5Runtime& rt, RunSummary& sum) {
   for (int a = 0; a < 2; ++a) {
-    const sim::Program* p = r.rt->program(a);
+    const sim::Program* p = rt.program(a);
     if (p == nullptr) continue;
     for (const sim::Skill& sk : p->skills) {
       SkillSpan sp;
@@ -312,7 +314,7 @@ void collect_skills(const Rig& r, RunSummary& sum) {
     }
   }
   std::int64_t last_end = -1;
-  for (const sim::RunEvent& e : r.rt->events()) {
+  for (const sim::RunEvent& e : rt.events()) {
     sum.suspensions += e.kind == sim::RunEventKind::kSuspended ? 1 : 0;
     sum.resumptions += e.kind == sim::RunEventKind::kResumed ? 1 : 0;
     if (e.kind == sim::RunEventKind::kProgramEnd) last_end = std::max(last_end, e.tick);
@@ -330,7 +332,7 @@ void collect_skills(const Rig& r, RunSummary& sum) {
   if (sum.completed && last_end >= 0) sum.completion_time_s = tick_s(last_end);
 }
 
-nlohmann::ordered_json to_json(const RunSummary& s, const Scenario& sc) {
+nlohmann::ordered_json summary_json(const RunSummary& s, const Scenario& sc) {
   using J = nlohmann::ordered_json;
   J j;
   j["scenario"] = s.scenario;
@@ -382,8 +384,6 @@ nlohmann::ordered_json to_json(const RunSummary& s, const Scenario& sc) {
   j["frames_logged"] = s.frames_logged;
   return j;
 }
-
-}  // namespace
 
 RunSummary run_lockstep(const Scenario& s, const std::string& out_dir) {
   const std::filesystem::path dir(out_dir);
@@ -446,11 +446,11 @@ RunSummary run_lockstep(const Scenario& s, const std::string& out_dir) {
   if (r.rt->state() == sim::RunState::kFailed) sum.irc5_error = r.rt->error();
   if (!sum.anyone) sum.min_distance_m = 0.0;
   sum.deadline_misses = r.timer.stats().late_wakeups + r.timer.stats().skipped_ticks;
-  collect_skills(r, sum);
+  collect_skills(*r.rt, sum);
   if (std::fflush(frames.get()) != 0 || std::fflush(trace.get()) != 0)
     throw std::runtime_error("cannot write the outputs in " + out_dir);
   File summary = open_out(dir / "summary.json");
-  const std::string js = to_json(sum, s).dump(2) + "\n";
+  const std::string js = summary_json(sum, s).dump(2) + "\n";
   if (std::fwrite(js.data(), 1, js.size(), summary.get()) != js.size())
     throw std::runtime_error("cannot write " + (dir / "summary.json").string());
   return sum;

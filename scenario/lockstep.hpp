@@ -10,7 +10,10 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "scenario/scenario_file.hpp"
+#include "sim/irc5_runtime.hpp"
 
 namespace tcss::scenario {
 
@@ -49,5 +52,12 @@ struct RunSummary {
 /// Throws std::runtime_error with a readable message when a file the scenario names cannot be
 /// loaded or the output cannot be written (init time; the loop itself does not throw).
 RunSummary run_lockstep(const Scenario& s, const std::string& out_dir);
+
+/// The skills of both programs with their start and end times, the suspensions and
+/// resumptions, and the completion time, from the emulated IRC5's run events.
+void collect_skills(const sim::Irc5Runtime& rt, RunSummary& sum);
+
+/// summary.json of a run (docs/scenarios.md), "mode": "lockstep".
+nlohmann::ordered_json summary_json(const RunSummary& s, const Scenario& sc);
 
 }  // namespace tcss::scenario

@@ -7,19 +7,29 @@
 #include <stdexcept>
 #include <string>
 
+#include "hal/bus_factory.hpp"
 #include "scenario/lockstep.hpp"
+#include "scenario/realtime.hpp"
 #include "scenario/scenario_file.hpp"
 
 namespace {
 
 constexpr const char* kUsage = R"(usage: tcss-scenario [options] SCENARIO.toml
 
-Runs a scenario (docs/scenarios.md) in lockstep, in this one process: the emulated IRC5
-running the scenario's task programs, the firmware's 4 ms cycle (sensing with the simulated
-IR boards against the scenario's people and work cell, the control stage with the scenario's
-law) and the emulated axes computer, on in-memory buses and a fake clock, tick after tick,
-until the programs end or duration_s has passed. The same scenario gives the same outputs,
-byte for byte.
+Runs a scenario (docs/scenarios.md): the emulated IRC5 running the scenario's task programs,
+the firmware's 4 ms cycle (sensing with the simulated IR boards against the scenario's people
+and work cell, the control stage with the scenario's law) and the emulated axes computer,
+until the programs end or duration_s has passed. Two modes:
+
+  lockstep   all in this one process, on in-memory buses and a fake clock, tick after
+             tick, as fast as the machine goes; the same scenario gives the same outputs,
+             byte for byte
+  realtime   tcss-firmware as its own process (started here) and the simulated world in
+             this one, each on its own 4 ms wall-clock cycle, on the sim transport or on
+             SocketCAN interfaces
+
+The scenario's [scenario] bus chooses the mode when --mode is not given: "memory" (the
+default) is lockstep; "sim", "socketcan" and "auto" are realtime.
 
 Writes into OUT/<scenario name>/:
   frames.log     every frame on the sensor, controller and axes buses (candump, docs/logs.md)
@@ -27,6 +37,11 @@ Writes into OUT/<scenario name>/:
   summary.json   completion, distances, danger, suspensions, skills, faults
 
 options:
+  --mode M       lockstep | realtime (default: from the scenario's bus)
+  --transport T  realtime: sim | socketcan | auto (socketcan when vcan0, vcan1 and vcan2
+                 exist, else sim; default: from the scenario's bus, "auto" for "memory")
+  --buses S,C,A  realtime: the sensor, controller and axes bus (default vcan0,vcan1,vcan2)
+  --firmware P   realtime: the tcss-firmware binary (default: the one beside tcss-scenario)
   --out DIR      output directory (default out)
   --quiet        no summary line on stdout
   --no-baselines do not also run the scenario with avoidance off and stop-only (by default
@@ -51,6 +66,9 @@ int main(int argc, char** argv) {
   std::string file;
   bool quiet = false;
   bool baselines = true;
+  std::string mode;
+  std::string transport;
+  tcss::scenario::RealtimeOptions rto;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -60,6 +78,27 @@ int main(int argc, char** argv) {
     if (a == "--out") {
       if (i + 1 >= argc) return usage_error("--out needs a directory");
       out = argv[++i];
+    } else if (a == "--mode" || a == "--transport" || a == "--buses" || a == "--firmware") {
+      if (i + 1 >= argc) return usage_error(a + " needs a value");
+      const std::string v = argv[++i];
+      if (a == "--mode") {
+        if (v != "lockstep" && v != "realtime")
+          return usage_error("--mode must be lockstep or realtime, not '" + v + "'");
+        mode = v;
+      } else if (a == "--transport") {
+        if (v != "sim" && v != "socketcan" && v != "auto")
+          return usage_error("--transport must be sim, socketcan or auto, not '" + v + "'");
+        transport = v;
+      } else if (a == "--buses") {
+        std::size_t p0 = v.find(',');
+        std::size_t p1 = p0 == std::string::npos ? p0 : v.find(',', p0 + 1);
+        if (p1 == std::string::npos || v.find(',', p1 + 1) != std::string::npos || p0 == 0 ||
+            p1 == p0 + 1 || p1 + 1 == v.size())
+          return usage_error("--buses takes three names: SENSOR,CONTROLLER,AXES");
+        rto.buses = {v.substr(0, p0), v.substr(p0 + 1, p1 - p0 - 1), v.substr(p1 + 1)};
+      } else {
+        rto.firmware_path = v;
+      }
     } else if (a == "--quiet") {
       quiet = true;
     } else if (a == "--no-baselines") {
@@ -79,23 +118,48 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "tcss-scenario: %s\n", r.message().c_str());
     return 2;
   }
+  using tcss::scenario::ScenarioBus;
+  if (mode.empty()) mode = s.bus == ScenarioBus::kMemory ? "lockstep" : "realtime";
+  if (transport.empty()) {
+    transport = s.bus == ScenarioBus::kSim         ? "sim"
+                : s.bus == ScenarioBus::kSocketCan ? "socketcan"
+                                                   : "auto";
+  }
+  if (transport == "auto") {
+    bool all = true;
+    for (const std::string& b : rto.buses)
+      all = all && tcss::hal::interface_exists(b);
+    transport = all ? "socketcan" : "sim";
+  }
+  (void)tcss::hal::parse_transport(transport, rto.transport);
   try {
     const std::string dir = out + "/" + s.name;
-    const tcss::scenario::RunSummary sum = tcss::scenario::run_lockstep(s, dir);
+    const bool realtime = mode == "realtime";
+    if (realtime && !quiet) {
+      std::printf("tcss-scenario: %s in real time on %s (%s, %s, %s)\n", s.name.c_str(),
+                  transport.c_str(), rto.buses[0].c_str(), rto.buses[1].c_str(),
+                  rto.buses[2].c_str());
+      std::fflush(stdout);
+    }
+    const tcss::scenario::RunSummary sum =
+        realtime ? tcss::scenario::run_realtime(s, rto, dir) : tcss::scenario::run_lockstep(s, dir);
     if (!quiet) {
       std::printf(
-          "tcss-scenario: %s (%s law) %s in %.3f s of %.0f s, %d suspension(s), %d "
+          "tcss-scenario: %s (%s law, %s) %s in %.3f s of %.0f s, %d suspension(s), %d "
           "resumption(s), max danger %.3g / %.3g; %s/\n",
-          s.name.c_str(), tcss::scenario::to_string(s.law),
+          s.name.c_str(), tcss::scenario::to_string(s.law), mode.c_str(),
           sum.completed ? "completed" : "did not complete",
           sum.completed ? sum.completion_time_s : static_cast<double>(sum.ticks) * 0.004,
           s.duration_s, sum.suspensions, sum.resumptions, sum.max_danger[0], sum.max_danger[1],
           dir.c_str());
     }
+    if (!sum.irc5_error.empty())
+      std::fprintf(stderr, "tcss-scenario: %s\n", sum.irc5_error.c_str());
     if (baselines && (s.law == tcss::scenario::ScenarioLaw::kQp ||
                       s.law == tcss::scenario::ScenarioLaw::kNullSpace)) {
       // The same scenario with avoidance off and with stop-only (docs/scenarios.md), side by
-      // side in summary.json; their own outputs go to baselines/<policy>/.
+      // side in summary.json; their own outputs go to baselines/<policy>/. They run in
+      // lockstep in both modes (reproducible figures to compare against).
       nlohmann::ordered_json b;
       for (const auto law :
            {tcss::scenario::ScenarioLaw::kOff, tcss::scenario::ScenarioLaw::kStopOnly}) {

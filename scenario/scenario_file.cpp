@@ -14,6 +14,20 @@
 
 namespace tcss::scenario {
 
+const char* to_string(ScenarioBus bus) noexcept {
+  switch (bus) {
+    case ScenarioBus::kMemory:
+      return "memory";
+    case ScenarioBus::kSim:
+      return "sim";
+    case ScenarioBus::kSocketCan:
+      return "socketcan";
+    case ScenarioBus::kAuto:
+      return "auto";
+  }
+  return "?";
+}
+
 const char* to_string(ScenarioLaw law) noexcept {
   switch (law) {
     case ScenarioLaw::kQp:
@@ -60,7 +74,7 @@ void parse(const toml::table& root, const std::string& base_dir, Scenario& s) {
          "a scenario file needs a [scenario] table (name, duration_s, robot, cell, tasks, law)");
   }
   const toml::table& t = *sn->as_table();
-  check_keys(t, {"name", "duration_s", "robot", "cell", "tasks", "law", "people", "seed"},
+  check_keys(t, {"name", "duration_s", "robot", "cell", "tasks", "law", "people", "seed", "bus"},
              "[scenario]");
   s.name = text(required(t, "name", "[scenario]"), "[scenario] name");
   for (const char c : s.name) {
@@ -85,6 +99,21 @@ void parse(const toml::table& root, const std::string& base_dir, Scenario& s) {
   }
   for (std::size_t i = 0; i < tasks->size(); ++i)
     s.task_paths.push_back(resolve(base_dir, text(*tasks->get(i), "[scenario] tasks entry")));
+  if (const toml::node* bn = t.get("bus")) {
+    const std::string bus = text(*bn, "[scenario] bus");
+    if (bus == "memory") {
+      s.bus = ScenarioBus::kMemory;
+    } else if (bus == "sim") {
+      s.bus = ScenarioBus::kSim;
+    } else if (bus == "socketcan") {
+      s.bus = ScenarioBus::kSocketCan;
+    } else if (bus == "auto") {
+      s.bus = ScenarioBus::kAuto;
+    } else {
+      fail(bn->source(),
+           "[scenario] bus must be \"memory\" (lockstep), \"sim\", \"socketcan\" or \"auto\"");
+    }
+  }
   if (const toml::node* ln = t.get("law")) {
     const std::string law = text(*ln, "[scenario] law");
     if (law == "qp") {

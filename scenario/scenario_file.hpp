@@ -19,6 +19,12 @@ namespace tcss::scenario {
 enum class ScenarioLaw : std::uint8_t { kQp, kNullSpace, kOff, kStopOnly };
 [[nodiscard]] const char* to_string(ScenarioLaw law) noexcept;
 
+/// Where a scenario runs by default (tcss-scenario --mode overrides it): in memory, in lockstep
+/// virtual time (tests use this); or in real time, the firmware as its own process, on the sim
+/// transport, on SocketCAN interfaces, or on SocketCAN when vcan0..vcan2 exist, else sim.
+enum class ScenarioBus : std::uint8_t { kMemory, kSim, kSocketCan, kAuto };
+[[nodiscard]] const char* to_string(ScenarioBus bus) noexcept;
+
 /// A sensor board that sends nothing (no readings, no status) from from_s to to_s.
 struct BoardFault {
   int board = 0;
@@ -34,6 +40,7 @@ struct Scenario {
   std::string cell_path;                ///< resolved
   std::vector<std::string> task_paths;  ///< one or two, resolved
   ScenarioLaw law = ScenarioLaw::kQp;
+  ScenarioBus bus = ScenarioBus::kMemory;
   std::string people_path;  ///< resolved; empty when the people are inline (or nobody)
   sim::PeopleScript people;
   std::vector<BoardFault> faults;

@@ -11,7 +11,7 @@
 # Environment: TCSS_VM_CACHE (kernel cache; default /var/cache/tcss-vm, or BUILD/vm-cache when
 # that is not writable), TCSS_VM_TARGETS (overrides
 # vm-targets.txt), TCSS_VM_TOOLS (host programs copied with their libraries), TCSS_VM_TIMEOUT_S
-# (default 180), TCSS_VM_MEM_MB (default 512), JOBS. docs/vcan-vm.md explains it all.
+# (default 420), TCSS_VM_MEM_MB (default 512), JOBS. docs/vcan-vm.md explains it all.
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -21,7 +21,7 @@ build=${1:-build}
 mkdir -p "$build"
 build=$(cd "$build" && pwd)
 work="$build/vm"
-timeout_s=${TCSS_VM_TIMEOUT_S:-180}
+timeout_s=${TCSS_VM_TIMEOUT_S:-420}
 mem_mb=${TCSS_VM_MEM_MB:-512}
 jobs=${JOBS:-2}
 tools=${TCSS_VM_TOOLS:-"candump cansend cangen canplayer cansequence tc"}
@@ -96,6 +96,9 @@ for t in "${targets[@]}"; do
   copy_with_libs "$exe" "/opt/tcss/bin/$t"
   nbin=$((nbin + 1))
 done
+# The files the scenarios name (robot, work cell, task programs), at the same relative paths.
+mkdir -p "$stage/opt/tcss/share"
+cp -r "$root/config" "$root/tasks" "$root/scenarios" "$stage/opt/tcss/share/"
 cp "$here/init" "$stage/init"
 cp "$here/guest-tests.sh" "$here/guest-lib.sh" "$stage/tcss/"
 cp -r "$here/guest.d" "$stage/tcss/guest.d"
@@ -122,7 +125,7 @@ results="$work/results.txt"
 sed -n 's/\r$//; /^TCSS-RESULT /p' "$serial" >"$results" || true
 for check in "$here"/host.d/*.sh; do
   [ -f "$check" ] || continue
-  bash "$check" "$serial" | grep '^TCSS-RESULT ' >>"$results" || true
+  bash "$check" "$serial" "$build" | grep '^TCSS-RESULT ' >>"$results" || true
 done
 
 fail=0

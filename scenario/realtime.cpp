@@ -1,0 +1,355 @@
+#include "scenario/realtime.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <vector>
+
+#include "hal/clock.hpp"
+#include "hal/periodic_timer.hpp"
+#include "hal/rt_setup.hpp"
+#include "firmware/telemetry.hpp"
+#include "scenario/world.hpp"
+#include "sim/irc5_can_channels.hpp"
+
+extern char** environ;
+
+namespace tcss::scenario {
+namespace {
+
+constexpr std::int64_t kPeriodNs = 4'000'000;
+constexpr int kSettleTicks = 10;
+/// The world's axes computer answers this long after its tick, as in lockstep.
+constexpr std::int64_t kAxesOffsetNs = 2'000'000;
+
+const char* firmware_law(ScenarioLaw law) {
+  return law == ScenarioLaw::kNullSpace ? "nullspace" : "qp";
+}
+const char* firmware_response(ScenarioLaw law) {
+  switch (law) {
+    case ScenarioLaw::kOff:
+      return "none";
+    case ScenarioLaw::kStopOnly:
+      return "stop_only";
+    default:
+      return "evade";
+  }
+}
+
+/// One tick of the world's view, kept in memory during the run (written afterwards).
+struct TraceRow {
+  double t_s = 0.0;
+  bool suspended = false;
+  bool catch_up = false;
+  std::array<control::JointVec, 2> q{};
+  std::array<control::JointVec, 2> qd{};
+  double dist = std::numeric_limits<double>::infinity();
+};
+
+class Child {
+ public:
+  Child(const std::vector<std::string>& argv, const std::string& log_path) {
+    std::vector<char*> args;
+    args.reserve(argv.size() + 1);
+    for (const std::string& a : argv)
+      args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    const int rc = argv[0].find('/') == std::string::npos
+                       ? posix_spawnp(&pid_, argv[0].c_str(), &fa, nullptr, args.data(), environ)
+                       : posix_spawn(&pid_, argv[0].c_str(), &fa, nullptr, args.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    if (rc != 0) {
+      pid_ = -1;
+      throw std::runtime_error("cannot start " + argv[0] + ": " + std::strerror(rc));
+    }
+  }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+  ~Child() {
+    if (pid_ > 0) {
+      (void)::kill(pid_, SIGKILL);
+      (void)::waitpid(pid_, nullptr, 0);
+    }
+  }
+  /// True while the process runs; once it ended, status() holds its wait status.
+  bool alive() {
+    if (pid_ <= 0) return false;
+    const pid_t r = ::waitpid(pid_, &status_, WNOHANG);
+    if (r == pid_) {
+      pid_ = -1;
+      return false;
+    }
+    return true;
+  }
+  /// SIGTERM, then SIGKILL after `grace_s`. Returns the exit status (128 + signal if killed).
+  int stop(double grace_s) {
+    if (alive()) (void)::kill(pid_, SIGTERM);
+    const std::int64_t until = hal::monotonic_now_ns() + static_cast<std::int64_t>(grace_s * 1e9);
+    while (alive() && hal::monotonic_now_ns() < until)
+      (void)::usleep(10'000);
+    if (alive()) {
+      (void)::kill(pid_, SIGKILL);
+      (void)::waitpid(pid_, &status_, 0);
+      pid_ = -1;
+    }
+    return exit_code();
+  }
+  [[nodiscard]] int exit_code() const {
+    if (WIFEXITED(status_)) return WEXITSTATUS(status_);
+    if (WIFSIGNALED(status_)) return 128 + WTERMSIG(status_);
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int status_ = 0;
+};
+
+std::unique_ptr<hal::CanBus> open_bus(const RealtimeOptions& o, int which,
+                                      const hal::CanBusOptions& bo) {
+  std::string err;
+  auto bus = hal::open_can_bus(o.transport, o.buses[static_cast<std::size_t>(which)], bo, err);
+  if (!bus) throw std::runtime_error(err);
+  return bus;
+}
+
+std::string tail_of(const std::string& path) {
+  std::ifstream in(path);
+  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (all.size() > 600) all = "..." + all.substr(all.size() - 600);
+  return all;
+}
+
+void write_trace(const std::filesystem::path& p, const std::vector<TraceRow>& rows) {
+  std::FILE* f = std::fopen(p.string().c_str(), "wb");
+  if (f == nullptr) throw std::runtime_error("cannot write " + p.string());
+  std::fputs("t_s,suspended,catch_up", f);
+  for (const char* arm : {"l", "r"}) {
+    for (const char* what : {"q", "qd"}) {
+      for (int j = 1; j <= control::kJoints; ++j)
+        std::fprintf(f, ",%s_%s%d", what, arm, j);
+    }
+  }
+  std::fputs(",min_distance_m\n", f);
+  for (const TraceRow& r : rows) {
+    std::fprintf(f, "%.3f,%d,%d", r.t_s, r.suspended ? 1 : 0, r.catch_up ? 1 : 0);
+    for (int a = 0; a < 2; ++a) {
+      for (int j = 0; j < control::kJoints; ++j)
+        std::fprintf(f, ",%.6f", r.q[a](j));
+      for (int j = 0; j < control::kJoints; ++j)
+        std::fprintf(f, ",%.6f", r.qd[a](j));
+    }
+    if (std::isfinite(r.dist)) {
+      std::fprintf(f, ",%.4f\n", r.dist);
+    } else {
+      std::fputs(",\n", f);
+    }
+  }
+  if (std::fclose(f) != 0) throw std::runtime_error("cannot write " + p.string());
+}
+
+}  // namespace
+
+std::string default_firmware_path() {
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const std::filesystem::path fw = self.parent_path() / "tcss-firmware";
+    if (std::filesystem::exists(fw, ec)) return fw.string();
+  }
+  return "tcss-firmware";
+}
+
+RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std::string& out_dir) {
+  namespace fs = std::filesystem;
+  const fs::path dir(out_dir);
+  const fs::path fw_dir = dir / "firmware";
+  std::error_code ec;
+  fs::create_directories(fw_dir, ec);
+  if (ec) throw std::runtime_error("cannot create " + fw_dir.string() + ": " + ec.message());
+  const fs::path ready = fw_dir / ".ready";
+  fs::remove(ready, ec);
+  fs::remove(dir / "frames.log", ec);
+
+  // The world's own endpoints: the boards only send; the IRC5 hears only the answers.
+  hal::CanBusOptions send_only;
+  send_only.rx_enabled = false;
+  hal::CanBusOptions all;
+  auto sensor = open_bus(opt, 0, send_only);
+  auto controller = open_bus(opt, 1, sim::Irc5CanChannels::bus_options());
+  auto axes = open_bus(opt, 2, all);
+  World world(s, WorldBuses{sensor.get(), controller.get(), axes.get()});
+
+  const std::string fw = opt.firmware_path.empty() ? default_firmware_path() : opt.firmware_path;
+  const std::vector<std::string> argv{fw,
+                                      "--transport",
+                                      hal::to_string(opt.transport),
+                                      "--sensor-bus",
+                                      opt.buses[0],
+                                      "--controller-bus",
+                                      opt.buses[1],
+                                      "--axes-bus",
+                                      opt.buses[2],
+                                      "--duration-s",
+                                      "0",
+                                      "--out",
+                                      fw_dir.string(),
+                                      "--run-name",
+                                      s.name,
+                                      "--robot",
+                                      s.robot_path,
+                                      "--cell",
+                                      s.cell_path,
+                                      "--law",
+                                      firmware_law(s.law),
+                                      "--danger-response",
+                                      firmware_response(s.law),
+                                      "--priority",
+                                      std::to_string(opt.firmware_priority),
+                                      "--ready-file",
+                                      ready.string(),
+                                      "--quiet"};
+  const std::string fw_log = (fw_dir / "firmware.out").string();
+  Child child(argv, fw_log);
+  const std::int64_t give_up =
+      hal::monotonic_now_ns() + static_cast<std::int64_t>(opt.ready_timeout_s * 1e9);
+  while (!fs::exists(ready, ec)) {
+    if (!child.alive()) {
+      throw std::runtime_error("tcss-firmware ended before it was ready (exit " +
+                               std::to_string(child.exit_code()) + "): " + tail_of(fw_log));
+    }
+    if (hal::monotonic_now_ns() > give_up)
+      throw std::runtime_error("tcss-firmware was not ready within the timeout: " +
+                               tail_of(fw_log));
+    (void)::usleep(10'000);
+  }
+
+  // The world's loop: SCHED_FIFO below the firmware's control task when permitted.
+  hal::RtOptions rto;
+  rto.fifo_priority = opt.world_priority;
+  hal::RtReport rep = hal::setup_process_rt(rto);
+  const hal::RtReport trep = hal::setup_thread_rt(rto);
+  rep.warnings += trep.warnings;
+
+  const auto limit = static_cast<std::int64_t>(std::llround(s.duration_s * 1e9 / kPeriodNs));
+  std::vector<TraceRow> trace;
+  trace.reserve(static_cast<std::size_t>(limit) + 1);
+  RunSummary sum;
+  sum.scenario = s.name;
+  sum.law = to_string(s.law);
+  sum.anyone = !s.people.people.empty();
+  sum.min_distance_m = std::numeric_limits<double>::infinity();
+
+  hal::MonotonicClock clock;
+  hal::PeriodicTimer timer(clock, kPeriodNs, 1'000'000, 3);
+  const std::int64_t t0 = clock.now_ns() + 20'000'000;
+  world.start(t0);
+  timer.start(t0);
+  int settle = 0;
+  std::int64_t k = 0;
+  bool firmware_alive = true;
+  for (; k < limit && settle < kSettleTicks; ++k) {
+    const hal::TickInfo tick = timer.wait_next();
+    const double t_s = static_cast<double>(tick.index) * 0.004;
+    world.before_tick(clock.now_ns(), t_s);
+    if (!tick.catch_up) (void)clock.sleep_until_ns(tick.t_due_ns + kAxesOffsetNs);
+    world.after_tick(clock.now_ns());
+    TraceRow row;
+    row.t_s = t_s;
+    row.suspended = world.irc5().suspended();
+    row.catch_up = tick.catch_up;
+    const bool have = world.commanded_pose(row.q, row.qd);
+    if (have && world.state().person_count > 0) {
+      row.dist = world.min_distance(row.q);
+      sum.min_distance_m = std::min(sum.min_distance_m, row.dist);
+    }
+    trace.push_back(row);
+    if (!world.running()) ++settle;
+    if ((tick.index & 63u) == 0 && !child.alive()) {
+      firmware_alive = false;
+      break;
+    }
+  }
+  sum.ticks = k;
+  const int fw_exit = child.stop(5.0);
+  sum.completed = world.irc5().state() == sim::RunState::kFinished;
+  if (world.irc5().state() == sim::RunState::kFailed) sum.irc5_error = world.irc5().error();
+  if (!firmware_alive)
+    sum.irc5_error += (sum.irc5_error.empty() ? "" : "; ") + std::string("tcss-firmware ended "
+                                                                         "during the run: ") +
+                      tail_of(fw_log);
+  if (!sum.anyone) sum.min_distance_m = 0.0;
+  collect_skills(world.irc5(), sum);
+
+  // The firmware's own figures.
+  nlohmann::json fwsum;
+  {
+    std::ifstream in(fw_dir / "summary.json");
+    if (in) fwsum = nlohmann::json::parse(in, nullptr, false);
+  }
+  if (fwsum.is_object() && fwsum.contains("control") && fwsum.contains("sensing")) {
+    sum.deadline_misses = fwsum.value("deadline_misses", std::uint64_t{0});
+    const nlohmann::json& c = fwsum["control"];
+    const nlohmann::json& sens = fwsum["sensing"];
+    try {
+      for (std::size_t a = 0; a < 2; ++a) {
+        sum.max_danger[a] = c["max_danger"][a].get<double>();
+      sum.relaxed_ticks[a] = c["relaxed_ticks"][a].get<std::int64_t>();
+      sum.modified_ticks[a] = c["modified_ticks"][a].get<std::int64_t>();
+      sum.forced_danger_ticks[a] = sens["max_danger_ticks"][a].get<std::int64_t>();
+      }
+      for (const auto& f : fwsum["faults"]) {
+        for (int b = 0; b < firmware::kFaultCount; ++b) {
+          if (f.value("fault", std::string()) == firmware::fault_name(b))
+            sum.firmware_faults |= 1u << b;
+        }
+      }
+    } catch (const nlohmann::json::exception& e) {
+      throw std::runtime_error((fw_dir / "summary.json").string() +
+                               " is not the firmware summary tcss-scenario knows: " + e.what());
+    }
+  }
+  fs::rename(fw_dir / "frames.log", dir / "frames.log", ec);
+  write_trace(dir / "trace.csv", trace);
+
+  nlohmann::ordered_json j = summary_json(sum, s);
+  j["mode"] = "realtime";
+  j["bus"] = hal::to_string(opt.transport);
+  j["buses"] = {opt.buses[0], opt.buses[1], opt.buses[2]};
+  j["world"] = {{"late_wakeups", timer.stats().late_wakeups},
+                {"catch_up_ticks", timer.stats().catch_up_ticks},
+                {"skipped_ticks", timer.stats().skipped_ticks},
+                {"max_wakeup_latency_us",
+                 static_cast<double>(timer.stats().max_latency_ns) / 1e3},
+                {"rt_warnings", rep.warnings}};
+  j["firmware_exit"] = fw_exit;
+  if (fwsum.is_object()) {
+    j["max_exec_us"] = fwsum.value("max_exec_us", 0.0);
+    j["frames"] = fwsum["frames"];
+    j["firmware"] = fwsum;
+  }
+  std::ofstream o(dir / "summary.json");
+  o << j.dump(2) << "\n";
+  if (!o) throw std::runtime_error("cannot write " + (dir / "summary.json").string());
+  return sum;
+}
+
+}  // namespace tcss::scenario

@@ -1,0 +1,52 @@
+#!/usr/bin/python3
+"""Prints a scenario's summary.json (docs/scenarios.md) as a few lines a person reads in ten
+seconds: did the task complete, how close did anyone come, what did the firmware do, and how the
+baselines compare.  Usage: scripts/summary.py out/<scenario>/summary.json"""
+import json
+import sys
+
+
+def fmt_s(v):
+    return "-" if v is None or v < 0 else f"{v:.2f} s"
+
+
+def fmt_m(v):
+    return "-" if v is None else f"{100 * v:.1f} cm"
+
+
+def main():
+    if len(sys.argv) != 2 or sys.argv[1] in ("-h", "--help"):
+        print(__doc__)
+        return 0 if len(sys.argv) == 2 else 2
+    s = json.load(open(sys.argv[1]))
+    done = "completed" if s.get("completed") else "DID NOT COMPLETE"
+    print(f"== {s.get('scenario')} ({s.get('law')} law, {s.get('mode')}, bus {s.get('bus', 'memory')})")
+    print(f"   task {done} in {fmt_s(s.get('completion_time_s'))}"
+          + (f" (nobody in the cell: {fmt_s(s['nominal_completion_time_s'])})"
+             if s.get("nominal_completion_time_s") is not None else ""))
+    print(f"   closest person-robot distance {fmt_m(s.get('min_distance_m'))}; "
+          f"max danger left {s['max_danger']['left']:.3g}, right {s['max_danger']['right']:.3g}")
+    print(f"   {s.get('suspensions', 0)} suspension(s), {s.get('resumptions', 0)} resumption(s); "
+          f"deadline misses {s.get('deadline_misses', 0)}"
+          + (f", max execution {s['max_exec_us']:.0f} us" if "max_exec_us" in s else ""))
+    for key in ("hard_constraint_max_error", "joint_limit_violations", "safe_stops"):
+        if key in s:
+            v = s[key]
+            print(f"   {key}: {json.dumps(v)}")
+    faults = s.get("faults", {})
+    if isinstance(faults, dict) and faults.get("firmware_fault_bits"):
+        print(f"   firmware faults: bits {faults['firmware_fault_bits']}")
+    if s.get("irc5_error"):
+        print(f"   controller: {s['irc5_error']}")
+    b = s.get("baselines")
+    if b:
+        print("   policy      completed  time      min distance  suspensions")
+        rows = [(s.get("law"), s)] + list(b.items())
+        for name, r in rows:
+            print(f"   {name:<11} {str(bool(r.get('completed'))):<10} {fmt_s(r.get('completion_time_s')):<9} "
+                  f"{fmt_m(r.get('min_distance_m')):<13} {r.get('suspensions')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
