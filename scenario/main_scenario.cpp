@@ -42,6 +42,8 @@ options:
                  exist, else sim; default: from the scenario's bus, "auto" for "memory")
   --buses S,C,A  realtime: the sensor, controller and axes bus (default vcan0,vcan1,vcan2)
   --firmware P   realtime: the tcss-firmware binary (default: the one beside tcss-scenario)
+  --firmware-args "A B"  realtime: more options for tcss-firmware, split at spaces (e.g.
+                 "--stale-after-ms 500 --lost-after-ms 1000" on a slow emulated machine)
   --out DIR      output directory (default out)
   --quiet        no summary line on stdout
   --no-baselines do not also run the scenario with avoidance off and stop-only (by default
@@ -78,7 +80,8 @@ int main(int argc, char** argv) {
     if (a == "--out") {
       if (i + 1 >= argc) return usage_error("--out needs a directory");
       out = argv[++i];
-    } else if (a == "--mode" || a == "--transport" || a == "--buses" || a == "--firmware") {
+    } else if (a == "--mode" || a == "--transport" || a == "--buses" || a == "--firmware" ||
+               a == "--firmware-args") {
       if (i + 1 >= argc) return usage_error(a + " needs a value");
       const std::string v = argv[++i];
       if (a == "--mode") {
@@ -96,6 +99,15 @@ int main(int argc, char** argv) {
             p1 == p0 + 1 || p1 + 1 == v.size())
           return usage_error("--buses takes three names: SENSOR,CONTROLLER,AXES");
         rto.buses = {v.substr(0, p0), v.substr(p0 + 1, p1 - p0 - 1), v.substr(p1 + 1)};
+      } else if (a == "--firmware-args") {
+        std::size_t p = 0;
+        while (p < v.size()) {
+          const std::size_t q = v.find(' ', p);
+          const std::string w = v.substr(p, q == std::string::npos ? std::string::npos : q - p);
+          if (!w.empty()) rto.firmware_args.push_back(w);
+          if (q == std::string::npos) break;
+          p = q + 1;
+        }
       } else {
         rto.firmware_path = v;
       }

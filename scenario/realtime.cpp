@@ -1,6 +1,7 @@
 #include "scenario/realtime.hpp"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/stat.h>
@@ -12,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -19,10 +21,10 @@
 #include <stdexcept>
 #include <vector>
 
+#include "firmware/telemetry.hpp"
 #include "hal/clock.hpp"
 #include "hal/periodic_timer.hpp"
 #include "hal/rt_setup.hpp"
-#include "firmware/telemetry.hpp"
 #include "scenario/world.hpp"
 #include "sim/irc5_can_channels.hpp"
 
@@ -72,9 +74,19 @@ class Child {
     posix_spawn_file_actions_init(&fa);
     posix_spawn_file_actions_addopen(&fa, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    // The child starts with normal scheduling (not this thread's SCHED_FIFO); the firmware
+    // raises its own control task.
+    posix_spawnattr_t at;
+    posix_spawnattr_init(&at);
+    sched_param sp{};
+    sp.sched_priority = 0;
+    posix_spawnattr_setschedpolicy(&at, SCHED_OTHER);
+    posix_spawnattr_setschedparam(&at, &sp);
+    posix_spawnattr_setflags(&at, POSIX_SPAWN_SETSCHEDULER);
     const int rc = argv[0].find('/') == std::string::npos
-                       ? posix_spawnp(&pid_, argv[0].c_str(), &fa, nullptr, args.data(), environ)
-                       : posix_spawn(&pid_, argv[0].c_str(), &fa, nullptr, args.data(), environ);
+                       ? posix_spawnp(&pid_, argv[0].c_str(), &fa, &at, args.data(), environ)
+                       : posix_spawn(&pid_, argv[0].c_str(), &fa, &at, args.data(), environ);
+    posix_spawnattr_destroy(&at);
     posix_spawn_file_actions_destroy(&fa);
     if (rc != 0) {
       pid_ = -1;
@@ -198,35 +210,46 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   auto axes = open_bus(opt, 2, all);
   World world(s, WorldBuses{sensor.get(), controller.get(), axes.get()});
 
+  // The world's loop: memory locked and SCHED_FIFO below the firmware's control task where
+  // permitted, set up before the firmware starts (its streams are supervised from its first
+  // tick, and locking the memory of a large process can take a while on a slow machine).
+  hal::RtOptions rto;
+  rto.fifo_priority = opt.world_priority;
+  rto.lock_memory = opt.lock_memory;
+  hal::RtReport rep = hal::setup_process_rt(rto);
+  const hal::RtReport trep = hal::setup_thread_rt(rto);
+  rep.warnings += trep.warnings;
+
   const std::string fw = opt.firmware_path.empty() ? default_firmware_path() : opt.firmware_path;
-  const std::vector<std::string> argv{fw,
-                                      "--transport",
-                                      hal::to_string(opt.transport),
-                                      "--sensor-bus",
-                                      opt.buses[0],
-                                      "--controller-bus",
-                                      opt.buses[1],
-                                      "--axes-bus",
-                                      opt.buses[2],
-                                      "--duration-s",
-                                      "0",
-                                      "--out",
-                                      fw_dir.string(),
-                                      "--run-name",
-                                      s.name,
-                                      "--robot",
-                                      s.robot_path,
-                                      "--cell",
-                                      s.cell_path,
-                                      "--law",
-                                      firmware_law(s.law),
-                                      "--danger-response",
-                                      firmware_response(s.law),
-                                      "--priority",
-                                      std::to_string(opt.firmware_priority),
-                                      "--ready-file",
-                                      ready.string(),
-                                      "--quiet"};
+  std::vector<std::string> argv{fw,
+                                "--transport",
+                                hal::to_string(opt.transport),
+                                "--sensor-bus",
+                                opt.buses[0],
+                                "--controller-bus",
+                                opt.buses[1],
+                                "--axes-bus",
+                                opt.buses[2],
+                                "--duration-s",
+                                "0",
+                                "--out",
+                                fw_dir.string(),
+                                "--run-name",
+                                s.name,
+                                "--robot",
+                                s.robot_path,
+                                "--cell",
+                                s.cell_path,
+                                "--law",
+                                firmware_law(s.law),
+                                "--danger-response",
+                                firmware_response(s.law),
+                                "--priority",
+                                std::to_string(opt.firmware_priority),
+                                "--ready-file",
+                                ready.string(),
+                                "--quiet"};
+  argv.insert(argv.end(), opt.firmware_args.begin(), opt.firmware_args.end());
   const std::string fw_log = (fw_dir / "firmware.out").string();
   Child child(argv, fw_log);
   const std::int64_t give_up =
@@ -241,13 +264,6 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
                                tail_of(fw_log));
     (void)::usleep(10'000);
   }
-
-  // The world's loop: SCHED_FIFO below the firmware's control task when permitted.
-  hal::RtOptions rto;
-  rto.fifo_priority = opt.world_priority;
-  hal::RtReport rep = hal::setup_process_rt(rto);
-  const hal::RtReport trep = hal::setup_thread_rt(rto);
-  rep.warnings += trep.warnings;
 
   const auto limit = static_cast<std::int64_t>(std::llround(s.duration_s * 1e9 / kPeriodNs));
   std::vector<TraceRow> trace;
@@ -293,8 +309,10 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   sum.completed = world.irc5().state() == sim::RunState::kFinished;
   if (world.irc5().state() == sim::RunState::kFailed) sum.irc5_error = world.irc5().error();
   if (!firmware_alive)
-    sum.irc5_error += (sum.irc5_error.empty() ? "" : "; ") + std::string("tcss-firmware ended "
-                                                                         "during the run: ") +
+    sum.irc5_error += (sum.irc5_error.empty() ? "" : "; ") +
+                      std::string(
+                          "tcss-firmware ended "
+                          "during the run: ") +
                       tail_of(fw_log);
   if (!sum.anyone) sum.min_distance_m = 0.0;
   collect_skills(world.irc5(), sum);
@@ -312,9 +330,9 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
     try {
       for (std::size_t a = 0; a < 2; ++a) {
         sum.max_danger[a] = c["max_danger"][a].get<double>();
-      sum.relaxed_ticks[a] = c["relaxed_ticks"][a].get<std::int64_t>();
-      sum.modified_ticks[a] = c["modified_ticks"][a].get<std::int64_t>();
-      sum.forced_danger_ticks[a] = sens["max_danger_ticks"][a].get<std::int64_t>();
+        sum.relaxed_ticks[a] = c["relaxed_ticks"][a].get<std::int64_t>();
+        sum.modified_ticks[a] = c["modified_ticks"][a].get<std::int64_t>();
+        sum.forced_danger_ticks[a] = sens["max_danger_ticks"][a].get<std::int64_t>();
       }
       for (const auto& f : fwsum["faults"]) {
         for (int b = 0; b < firmware::kFaultCount; ++b) {
@@ -337,8 +355,7 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   j["world"] = {{"late_wakeups", timer.stats().late_wakeups},
                 {"catch_up_ticks", timer.stats().catch_up_ticks},
                 {"skipped_ticks", timer.stats().skipped_ticks},
-                {"max_wakeup_latency_us",
-                 static_cast<double>(timer.stats().max_latency_ns) / 1e3},
+                {"max_wakeup_latency_us", static_cast<double>(timer.stats().max_latency_ns) / 1e3},
                 {"rt_warnings", rep.warnings}};
   j["firmware_exit"] = fw_exit;
   if (fwsum.is_object()) {

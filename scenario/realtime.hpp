@@ -5,6 +5,7 @@
 
 #include <array>
 #include <string>
+#include <vector>
 
 #include "hal/bus_factory.hpp"
 #include "scenario/lockstep.hpp"
@@ -16,8 +17,10 @@ struct RealtimeOptions {
   hal::Transport transport = hal::Transport::kSim;
   /// sensor, controller, axes bus (interfaces for SocketCAN, segment names for sim)
   std::array<std::string, 3> buses{"vcan0", "vcan1", "vcan2"};
-  std::string firmware_path;   ///< the tcss-firmware binary
+  std::string firmware_path;               ///< the tcss-firmware binary
+  std::vector<std::string> firmware_args;  ///< appended to its command line
   int world_priority = 70;     ///< SCHED_FIFO of the world's loop (0: normal scheduling)
+  bool lock_memory = true;     ///< mlockall in the world's process
   int firmware_priority = 80;  ///< passed to tcss-firmware --priority
   double ready_timeout_s = 20.0;
 };

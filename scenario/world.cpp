@@ -107,8 +107,7 @@ double World::min_distance(const std::array<control::JointVec, 2>& q) const noex
   double best = std::numeric_limits<double>::infinity();
   if (world_.person_count == 0) return best;
   std::array<control::ArmKinematics, 2> kin{};
-  const std::array<control::JointVec, 2> zero{control::JointVec::Zero(),
-                                              control::JointVec::Zero()};
+  const std::array<control::JointVec, 2> zero{control::JointVec::Zero(), control::JointVec::Zero()};
   (void)control::compute_robot_kinematics(placed_, q, zero, kin);
   for (int p = 0; p < world_.person_count; ++p) {
     const sim::PersonPose& person = world_.people[static_cast<std::size_t>(p)];

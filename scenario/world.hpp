@@ -63,9 +63,7 @@ class World {
   [[nodiscard]] const control::RobotModel& placed_robot() const noexcept { return placed_; }
   [[nodiscard]] const control::WorkCellConfig& cell() const noexcept { return cell_; }
   [[nodiscard]] const sim::WorldState& state() const noexcept { return world_; }
-  [[nodiscard]] bool running() const noexcept {
-    return rt_->state() == sim::RunState::kRunning;
-  }
+  [[nodiscard]] bool running() const noexcept { return rt_->state() == sim::RunState::kRunning; }
 
  private:
   const Scenario& s_;

@@ -2,7 +2,7 @@
 # The default scenario in real time over the sim transport (tcss-firmware as its own process,
 # the simulated world in tcss-scenario, each on its own 4 ms wall-clock cycle) against the same
 # scenario in lockstep: both complete and run the same skills in the same order on each arm.
-# Timings may differ (this machine's wake-ups are late by up to tens of ms); they are printed,
+# The firmware raises no fault. Timings may differ (this machine's wake-ups are late by up to tens of ms); they are printed,
 # not asserted.
 set -euo pipefail
 SRC=$1
@@ -41,6 +41,8 @@ for arm in ("left", "right"):
         problems.append(f"{arm}: lockstep skills {seq(ls, arm)} vs realtime {seq(rt, arm)}")
     if not ran(rt, arm) or not ran(ls, arm):
         problems.append(f"{arm}: a skill never started or ended")
+if rt["firmware"]["faults"]:
+    problems.append(f"firmware faults {[f['fault'] for f in rt['firmware']['faults']]}")
 frames = rt["frames"]
 if min(frames[b]["rx"] + frames[b]["tx"] for b in ("sensor", "controller", "axes")) == 0:
     problems.append(f"a bus carried nothing: {frames}")

@@ -11,7 +11,7 @@
 # Environment: TCSS_VM_CACHE (kernel cache; default /var/cache/tcss-vm, or BUILD/vm-cache when
 # that is not writable), TCSS_VM_TARGETS (overrides
 # vm-targets.txt), TCSS_VM_TOOLS (host programs copied with their libraries), TCSS_VM_TIMEOUT_S
-# (default 420), TCSS_VM_MEM_MB (default 512), JOBS. docs/vcan-vm.md explains it all.
+# (default 600), TCSS_VM_MEM_MB (default 512), JOBS. docs/vcan-vm.md explains it all.
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -21,7 +21,7 @@ build=${1:-build}
 mkdir -p "$build"
 build=$(cd "$build" && pwd)
 work="$build/vm"
-timeout_s=${TCSS_VM_TIMEOUT_S:-420}
+timeout_s=${TCSS_VM_TIMEOUT_S:-600}
 mem_mb=${TCSS_VM_MEM_MB:-512}
 jobs=${JOBS:-2}
 tools=${TCSS_VM_TOOLS:-"candump cansend cangen canplayer cansequence tc"}
@@ -31,7 +31,7 @@ say() { echo "test-vcan: $*"; }
 die() { echo "test-vcan: error: $*" >&2; exit 1; }
 elapsed() { awk -v a="$t_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
 
-for tool in qemu-system-x86_64 busybox dpkg-deb apt-get gzip ldd cmake; do
+for tool in qemu-system-x86_64 busybox dpkg-deb apt-get gzip ldd cmake strip; do
   command -v "$tool" >/dev/null || die "$tool not found; run make deps"
 done
 busybox_bin=$(command -v busybox)
@@ -94,6 +94,8 @@ for t in "${targets[@]}"; do
   exe="$build/bin/$t"
   [ -x "$exe" ] || die "$exe was not built"
   copy_with_libs "$exe" "/opt/tcss/bin/$t"
+  # Without their debug information: the initramfs is unpacked into the VM's memory.
+  strip --strip-debug "$stage/opt/tcss/bin/$t"
   nbin=$((nbin + 1))
 done
 # The files the scenarios name (robot, work cell, task programs), at the same relative paths.
@@ -111,7 +113,7 @@ say "initramfs $(du -k "$work/initramfs.cpio.gz" | cut -f1) KiB: busybox, 5 modu
 serial="$work/serial.log"
 say "booting qemu (TCG, ${mem_mb} MiB, limit ${timeout_s} s); serial log $serial"
 set +e
-timeout --kill-after=10 "$timeout_s" qemu-system-x86_64 -accel tcg -m "$mem_mb" -smp 1 \
+timeout --kill-after=10 "$timeout_s" qemu-system-x86_64 -accel tcg,thread=multi -m "$mem_mb" -smp 2 \
   -kernel "$kdir/vmlinuz" -initrd "$work/initramfs.cpio.gz" \
   -append "console=ttyS0 panic=-1 quiet" \
   -display none -monitor none -serial "file:$serial" -nic none -no-reboot </dev/null \

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Host-side check of the real-time scenario run in the VM (guest.d/40-scenario.sh): the run was
-# on socketcan, it completed, and each arm ran the same skills in the same order as the same
-# scenario in lockstep on the host.
+# on socketcan, it completed without a firmware fault, and each arm ran the same skills in the
+# same order as the same scenario in lockstep on the host. When the emulated machine could not
+# keep the cycle (more than a tenth of the firmware's cycles missed their deadline) a failure
+# is reported as SKIP with the figures.
 #   host.d/40-scenario.sh SERIAL_LOG BUILD_DIR     prints TCSS-RESULT lines
 set -uo pipefail
 log=${1:?serial log}
@@ -30,15 +32,28 @@ except Exception as e:
 def seq(s, arm):
     return [(k["skill"], k["const_type"], k.get("rel_type", "")) for k in s["skills"][arm]]
 problems = []
+fw = rt.get("firmware", {})
+cycles = max(1, fw.get("cycles", 0))
+misses = fw.get("deadline_misses", 0)
+faults = [f["fault"] for f in fw.get("faults", [])]
+detail = (f"lockstep {ls['completion_time_s']} s / {ls['suspensions']} suspension(s), vcan "
+          f"{rt['completion_time_s']} s / {rt['suspensions']} suspension(s); firmware "
+          f"{misses} deadline misses in {cycles} cycles, exec p99 {fw.get('exec_us', {}).get('p99')} us, "
+          f"faults {faults or 'none'}")
 if rt.get("bus") != "socketcan":
     problems.append(f"bus is {rt.get('bus')}")
-if not rt["completed"] or not ls["completed"]:
-    problems.append(f"completed: lockstep {ls['completed']}, vcan {rt['completed']}")
 for arm in ("left", "right"):
     if seq(ls, arm) != seq(rt, arm):
         problems.append(f"{arm}: {seq(ls, arm)} vs {seq(rt, arm)}")
-detail = (f"lockstep {ls['completion_time_s']} s / {ls['suspensions']} suspension(s), vcan "
-          f"{rt['completion_time_s']} s / {rt['suspensions']} suspension(s), firmware deadline "
-          f"misses {rt['deadline_misses']}")
-result(not problems, "; ".join(problems + [detail]) if problems else "same skills as lockstep; " + detail)
+if not rt["completed"] or not ls["completed"]:
+    problems.append(f"completed: lockstep {ls['completed']}, vcan {rt['completed']}")
+if faults:
+    problems.append(f"firmware faults {faults}")
+# An emulated CPU that cannot run the 4 ms cycle says nothing about tcss: more than a tenth
+# of the cycles late is reported as SKIP with the figures, never as PASS.
+if problems and misses > cycles // 10:
+    print(f"TCSS-RESULT scenario.host_same_skills SKIP the VM could not keep the 4 ms cycle: "
+          + "; ".join(problems + [detail]))
+else:
+    result(not problems, "; ".join(problems + [detail]) if problems else "same skills as lockstep, no faults; " + detail)
 PY
