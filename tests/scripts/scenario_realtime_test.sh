@@ -15,7 +15,11 @@ trap cleanup EXIT
 
 "$BIN" --mode lockstep --no-baselines --quiet --out "$OUT/lockstep" "$SRC/scenarios/default.toml"
 set +e
+# This shared machine stalls whole processes for up to ~17 ms (docs/timing.md), longer than the
+# firmware's 14 ms lost-stream timeout for a real-time target; the run uses 60 ms so that a
+# stall of the world is not a lost controller.
 "$BIN" --mode realtime --transport sim --buses "$tag-s,$tag-c,$tag-a" --no-baselines \
+  --firmware-args "--stale-after-ms 20 --lost-after-ms 60" \
   --out "$OUT/realtime" "$SRC/scenarios/default.toml"
 rc=$?
 set -e
