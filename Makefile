@@ -50,7 +50,7 @@ test-vcan: deps
 	 else echo "test-vcan: tests/vm/run-vcan-tests.sh not present"; exit 1; fi
 
 run: deps build
-	scripts/run.sh --build $(BUILD) --scenario $(SCENARIO) --mode $(MODE)
+	scripts/run.sh --build $(BUILD) --scenario $(SCENARIO) --mode $(MODE) $(if $(FIRMWARE_ARGS),--firmware-args "$(FIRMWARE_ARGS)")
 
 jitter: deps build
 	scripts/jitter.sh --build $(BUILD) --duration $(DURATION_S)

@@ -4,10 +4,12 @@
 # (emulated IRC5, IR boards, people, axes computer) in tcss-scenario, on vcan0..vcan2 when those
 # interfaces exist, else on the sim transport. Writes out/<scenario>/ and prints a summary.
 #   scripts/run.sh [--build DIR] [--scenario FILE] [--mode realtime|lockstep]
-#                  [--transport auto|sim|socketcan] [--out DIR]
+#                  [--transport auto|sim|socketcan] [--out DIR] [--firmware-args "..."]
+# On a kernel without PREEMPT_RT the firmware's stream timeouts are raised to 20/60 ms (stalls of
+# a non-real-time machine are not lost streams); --firmware-args "" keeps the defaults.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-build=build scenario=scenarios/default.toml mode=realtime transport=auto out=out
+build=build scenario=scenarios/default.toml mode=realtime transport=auto out=out fwargs=unset
 while [ $# -gt 0 ]; do
   case $1 in
     --build) build=$2; shift 2 ;;
@@ -15,7 +17,8 @@ while [ $# -gt 0 ]; do
     --mode) mode=$2; shift 2 ;;
     --transport) transport=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
-    -h|--help) sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --firmware-args) fwargs=$2; shift 2 ;;
+    -h|--help) sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "run.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -33,7 +36,18 @@ if [ "$mode" = realtime ] && [ "$transport" = auto ]; then
   fi
 fi
 args=(--mode "$mode" --out "$out")
-[ "$mode" = realtime ] && args+=(--transport "$transport")
+if [ "$mode" = realtime ]; then
+  args+=(--transport "$transport")
+  if [ "$fwargs" = unset ]; then
+    if [ "$(cat /sys/kernel/realtime 2>/dev/null)" = 1 ]; then
+      fwargs=""
+    else
+      fwargs="--stale-after-ms 20 --lost-after-ms 60"
+      echo "run: this kernel is not PREEMPT_RT; firmware stream timeouts raised to 20/60 ms (--firmware-args \"\" for the defaults)"
+    fi
+  fi
+  [ -n "$fwargs" ] && args+=(--firmware-args "$fwargs")
+fi
 set +e
 "$bin/tcss-scenario" "${args[@]}" "$scenario"
 rc=$?

@@ -33,9 +33,14 @@ def main():
         if key in s:
             v = s[key]
             print(f"   {key}: {json.dumps(v)}")
+    fw_faults = s.get("firmware", {}).get("faults")
     faults = s.get("faults", {})
-    if isinstance(faults, dict) and faults.get("firmware_fault_bits"):
+    if fw_faults:
+        print("   firmware faults: " + ", ".join(f"{f['fault']} at {f['t_s']:.2f} s" for f in fw_faults))
+    elif isinstance(faults, dict) and faults.get("firmware_fault_bits"):
         print(f"   firmware faults: bits {faults['firmware_fault_bits']}")
+    else:
+        print("   firmware faults: none")
     if s.get("irc5_error"):
         print(f"   controller: {s['irc5_error']}")
     b = s.get("baselines")
