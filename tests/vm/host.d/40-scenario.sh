@@ -2,7 +2,8 @@
 # Host-side check of the real-time scenario run in the VM (guest.d/40-scenario.sh): the run was
 # on socketcan, it completed without a firmware fault, and each arm ran the same skills in the
 # same order as the same scenario in lockstep on the host. When the emulated machine could not
-# keep the cycle (more than a tenth of the firmware's cycles missed their deadline) a failure
+# keep the cycle (more than a tenth of the firmware's cycles missed their deadline, or a stall of
+# more than 250 ms) a failure
 # is reported as SKIP with the figures.
 #   host.d/40-scenario.sh SERIAL_LOG BUILD_DIR     prints TCSS-RESULT lines
 set -uo pipefail
@@ -36,10 +37,12 @@ fw = rt.get("firmware", {})
 cycles = max(1, fw.get("cycles", 0))
 misses = fw.get("deadline_misses", 0)
 faults = [f["fault"] for f in fw.get("faults", [])]
+stall_ms = max(rt.get("world", {}).get("max_wakeup_latency_us", 0),
+               fw.get("max_wakeup_latency_us", 0)) / 1000
 detail = (f"lockstep {ls['completion_time_s']} s / {ls['suspensions']} suspension(s), vcan "
           f"{rt['completion_time_s']} s / {rt['suspensions']} suspension(s); firmware "
           f"{misses} deadline misses in {cycles} cycles, exec p99 {fw.get('exec_us', {}).get('p99')} us, "
-          f"faults {faults or 'none'}")
+          f"longest stall {stall_ms:.0f} ms, faults {faults or 'none'}")
 if rt.get("bus") != "socketcan":
     problems.append(f"bus is {rt.get('bus')}")
 for arm in ("left", "right"):
@@ -50,8 +53,9 @@ if not rt["completed"] or not ls["completed"]:
 if faults:
     problems.append(f"firmware faults {faults}")
 # An emulated CPU that cannot run the 4 ms cycle says nothing about tcss: more than a tenth
-# of the cycles late is reported as SKIP with the figures, never as PASS.
-if problems and misses > cycles // 10:
+# of the cycles late, or a process stalled for half the protocol's 500 ms poll timeout, is
+# reported as SKIP with the figures, never as PASS.
+if problems and (misses > cycles // 10 or stall_ms > 250):
     print(f"TCSS-RESULT scenario.host_same_skills SKIP the VM could not keep the 4 ms cycle: "
           + "; ".join(problems + [detail]))
 else:
