@@ -262,8 +262,12 @@ void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::Con
     r.cs = csm_out[a].cs;
     r.modified = modifying_[a];
     r.returns_active = 0;
-    for (bool b : csm_out[a].rs)
+    r.returns_mask = 0;
+    for (int i = 0; i < kTaskDim; ++i) {
+      const bool b = csm_out[a].rs[static_cast<std::size_t>(i)];
       r.returns_active = static_cast<std::uint8_t>(r.returns_active + (b ? 1 : 0));
+      r.returns_mask = static_cast<std::uint8_t>(r.returns_mask | (b ? 1u << i : 0u));
+    }
   }
   record_.protocol_faults = static_cast<std::uint8_t>((server_.faults(0) != 0 ? 1 : 0) |
                                                       (server_.faults(1) != 0 ? 2 : 0));

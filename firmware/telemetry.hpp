@@ -78,6 +78,7 @@ struct ControlArmRecord {
   std::array<std::uint8_t, 7> cs{1, 1, 1, 1, 1, 1, 1};
   bool modified = false;
   std::uint8_t returns_active = 0;
+  std::uint8_t returns_mask = 0;  ///< bit i: coordinate i's return trajectory runs (rs)
 };
 struct ControlRecord {
   std::array<ControlArmRecord, 2> arm{};

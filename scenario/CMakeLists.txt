@@ -9,3 +9,6 @@ target_link_libraries(tcss_scenario ${TCSS_LIB_SCOPE} tcss_firmware tcss_sim tcs
 # The lockstep scenario runner.
 add_executable(tcss-scenario main_scenario.cpp)
 target_link_libraries(tcss-scenario PRIVATE tcss_scenario)
+# The report it writes at the end of a run (docs/scenarios.md).
+target_compile_definitions(tcss-scenario
+                           PRIVATE TCSS_REPORT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/report.py")

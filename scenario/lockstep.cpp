@@ -41,24 +41,6 @@ double tick_s(std::int64_t tick) {
   return static_cast<double>(tick * 4) / 1000.0;
 }
 
-const char* csm_name(std::uint8_t s) {
-  switch (static_cast<control::CsmState>(s)) {
-    case control::CsmState::kIdle:
-      return "idle";
-    case control::CsmState::kExecuting:
-      return "executing";
-    case control::CsmState::kSuspendRequested:
-      return "suspend_requested";
-    case control::CsmState::kSuspended:
-      return "suspended";
-    case control::CsmState::kResuming:
-      return "resuming";
-    case control::CsmState::kDeactivating:
-      return "deactivating";
-  }
-  return "?";
-}
-
 struct FileCloser {
   void operator()(std::FILE* f) const noexcept {
     if (f != nullptr) (void)std::fclose(f);
@@ -77,6 +59,14 @@ firmware::ControlStageConfig stage_config(ScenarioLaw law) {
   c.law = law == ScenarioLaw::kNullSpace ? firmware::LawKind::kNullSpace : firmware::LawKind::kQp;
   if (law == ScenarioLaw::kOff) c.response = firmware::DangerResponse::kNone;
   if (law == ScenarioLaw::kStopOnly) c.response = firmware::DangerResponse::kStopOnly;
+  return c;
+}
+
+/// The firmware's cycle as in the cell, with the per-phase CPU times measured: on the fake
+/// clock the wall times are zero, and the summary's max_exec_us is this machine's CPU time.
+firmware::CycleConfig cycle_config() {
+  firmware::CycleConfig c;
+  c.phase_cpu_time = true;
   return c;
 }
 
@@ -102,7 +92,7 @@ struct Rig {
   std::array<firmware::RxRing, 3> rings{};
   firmware::TelemetryRing telemetry;
   firmware::ControlCycle cycle{
-      firmware::CycleConfig{}, {&rings[0], &rings[1], &rings[2]}, *fw_axes, telemetry, nullptr};
+      cycle_config(), {&rings[0], &rings[1], &rings[2]}, *fw_axes, telemetry, nullptr};
   sim::Irc5CanChannels can{*irc_bus};
   sim::RoutedIrc5Channels routed{can};
   std::unique_ptr<sim::Irc5Runtime> rt;
@@ -113,6 +103,12 @@ struct Rig {
   std::array<std::uint8_t, 2> counter{0, 0};
   std::uint32_t seq = 0;
   std::int64_t t0_ns = 0;
+  /// The IRC5's set points of the tick as the firmware receives them (quantised).
+  struct Reference {
+    control::JointVec q = control::JointVec::Zero();
+    control::JointVec qd = control::JointVec::Zero();
+  };
+  std::array<Reference, 2> ref{};
 };
 
 void load(const Scenario& s, Rig& r) {
@@ -192,6 +188,10 @@ void step(Rig& r, double t_s, const sim::PeopleScript& people) {
     drivers::JointSample js;
     if (drivers::make_joint_sample(r.rt->q_ref(arm).data(), r.rt->qd_ref(arm).data(), r.seq, 0,
                                    js) == drivers::CodecStatus::kOk) {
+      for (int j = 0; j < control::kJoints; ++j) {
+        r.ref[static_cast<std::size_t>(arm)].q(j) = js.q_rad(j);
+        r.ref[static_cast<std::size_t>(arm)].qd(j) = js.qdot_rad_s(j);
+      }
       (void)sim::send_joint_frame(*r.irc_bus,
                                   arm == 0 ? ctl::kSetpointLeftId : ctl::kSetpointRightId,
                                   arm == 0 ? ctl::kSetpointLeftDataId : ctl::kSetpointRightDataId,
@@ -241,7 +241,7 @@ double min_distance(const sim::WorldState& w, const std::array<control::ArmKinem
   return best;
 }
 
-void write_frames(Rig& r, std::FILE* out, std::uint64_t& written) {
+void write_frames(Rig& r, std::FILE* out, SummaryAccumulator& acc) {
   static const std::array<const char*, 3> kIface{"sensor", "controller", "axes"};
   std::vector<std::pair<int, hal::CanFrame>> frames;
   for (int b = 0; b < 3; ++b) {
@@ -258,44 +258,7 @@ void write_frames(Rig& r, std::FILE* out, std::uint64_t& written) {
                                                    f, line, sizeof line);
     if (n == 0) continue;
     (void)std::fwrite(line, 1, n, out);  // the line ends with its newline
-    ++written;
-  }
-}
-
-void trace_header(std::FILE* f) {
-  std::fputs("t_s,danger_l,danger_r,csm_l,csm_r,cs_l,cs_r,modified_l,modified_r,suspended", f);
-  for (const char* arm : {"l", "r"}) {
-    for (const char* what : {"q", "qd"}) {
-      for (int j = 1; j <= control::kJoints; ++j)
-        std::fprintf(f, ",%s_%s%d", what, arm, j);
-    }
-  }
-  std::fputs(",faults,min_distance_m\n", f);
-}
-
-void trace_row(std::FILE* f, double t_s, const firmware::CycleRecord& rec, bool suspended,
-               const std::array<control::JointVec, 2>& q,
-               const std::array<control::JointVec, 2>& qd, double dist) {
-  const auto& arm = rec.control.arm;
-  std::fprintf(f, "%.3f,%.6g,%.6g,%s,%s,", t_s, arm[0].cdf, arm[1].cdf, csm_name(arm[0].state),
-               csm_name(arm[1].state));
-  for (int a = 0; a < 2; ++a) {
-    for (const std::uint8_t c : arm[a].cs)
-      std::fputc(c != 0 ? '1' : '0', f);
-    std::fputc(',', f);
-  }
-  std::fprintf(f, "%d,%d,%d", arm[0].modified ? 1 : 0, arm[1].modified ? 1 : 0, suspended ? 1 : 0);
-  for (int a = 0; a < 2; ++a) {
-    for (int j = 0; j < control::kJoints; ++j)
-      std::fprintf(f, ",%.6f", q[a](j));
-    for (int j = 0; j < control::kJoints; ++j)
-      std::fprintf(f, ",%.6f", qd[a](j));
-  }
-  std::fprintf(f, ",%u", static_cast<unsigned>(rec.faults));
-  if (std::isfinite(dist)) {
-    std::fprintf(f, ",%.4f\n", dist);
-  } else {
-    std::fputs(",\n", f);
+    acc.add_frames(bus, 1);
   }
 }
 
@@ -330,57 +293,22 @@ void collect_skills(const Rig& r, RunSummary& sum) {
   if (sum.completed && last_end >= 0) sum.completion_time_s = tick_s(last_end);
 }
 
-nlohmann::ordered_json to_json(const RunSummary& s, const Scenario& sc) {
-  using J = nlohmann::ordered_json;
-  J j;
-  j["scenario"] = s.scenario;
-  j["mode"] = "lockstep";
-  j["law"] = s.law;
-  j["completed"] = s.completed;
-  j["completion_time_s"] = s.completed ? J(s.completion_time_s) : J(nullptr);
-  if (!s.irc5_error.empty()) j["irc5_error"] = s.irc5_error;
-  j["duration_s"] = sc.duration_s;
-  j["ticks"] = s.ticks;
-  j["people"] = sc.people.people.size();
-  j["min_distance_m"] = s.anyone ? J(s.min_distance_m) : J(nullptr);
-  const auto per_arm = [](const auto& v) {
-    J o;
-    o["left"] = v[0];
-    o["right"] = v[1];
-    return o;
-  };
-  j["max_danger"] = per_arm(s.max_danger);
-  j["forced_danger_ticks"] = per_arm(s.forced_danger_ticks);
-  j["relaxed_ticks"] = per_arm(s.relaxed_ticks);
-  j["modified_ticks"] = per_arm(s.modified_ticks);
-  j["suspensions"] = s.suspensions;
-  j["resumptions"] = s.resumptions;
-  J skills;
-  for (int a = 0; a < 2; ++a) {
-    J list = J::array();
-    for (const SkillSpan& sp : s.skills[a]) {
-      J o;
-      o["skill"] = sp.number;
-      o["const_type"] = sp.const_type;
-      if (!sp.rel_type.empty()) o["rel_type"] = sp.rel_type;
-      o["start_s"] = sp.start_s >= 0 ? J(sp.start_s) : J(nullptr);
-      o["end_s"] = sp.end_s >= 0 ? J(sp.end_s) : J(nullptr);
-      list.push_back(o);
+/// The IRC5's skill in force per arm (1-based, 0: none), from the run events since `seen`.
+void follow_skills(const Rig& r, std::size_t& seen, std::array<int, 2>& skill) {
+  const std::vector<sim::RunEvent>& ev = r.rt->events();
+  for (; seen < ev.size(); ++seen) {
+    const sim::RunEvent& e = ev[seen];
+    if (e.kind != sim::RunEventKind::kSkillStart && e.kind != sim::RunEventKind::kSkillEnd)
+      continue;
+    for (int a = 0; a < 2; ++a) {
+      if (e.arm >= 0 && e.arm != a) continue;
+      if (e.kind == sim::RunEventKind::kSkillStart)
+        skill[static_cast<std::size_t>(a)] = e.skill + 1;
+      if (e.kind == sim::RunEventKind::kSkillEnd &&
+          skill[static_cast<std::size_t>(a)] == e.skill + 1)
+        skill[static_cast<std::size_t>(a)] = 0;
     }
-    skills[a == 0 ? "left" : "right"] = list;
   }
-  j["skills"] = skills;
-  j["deadline_misses"] = s.deadline_misses;
-  J faults;
-  J injected = J::array();
-  for (const BoardFault& f : sc.faults)
-    injected.push_back(J{{"board", f.board}, {"from_s", f.from_s}, {"to_s", f.to_s}});
-  faults["injected"] = injected;
-  faults["firmware_fault_bits"] = s.firmware_faults;
-  faults["fault_ticks"] = s.fault_ticks;
-  j["faults"] = faults;
-  j["frames_logged"] = s.frames_logged;
-  return j;
 }
 
 }  // namespace
@@ -400,59 +328,56 @@ RunSummary run_lockstep(const Scenario& s, const std::string& out_dir) {
   RunSummary sum;
   sum.scenario = s.name;
   sum.law = to_string(s.law);
+  sum.mode = "lockstep";
+  sum.bus = "memory";
   sum.anyone = !s.people.people.empty();
   sum.min_distance_m = std::numeric_limits<double>::infinity();
+  SummaryAccumulator acc(r.placed, stage_config(s.law).thresholds,
+                         static_cast<double>(kPeriodNs) * 1e-9, sum);
   const auto limit = static_cast<std::int64_t>(std::llround(s.duration_s * 1e9 / kPeriodNs));
+  const firmware::ControlStage* stage = r.cycle.control();
+  std::size_t events_seen = 0;
   int settle = 0;
-  std::int64_t k = 0;
-  for (; k < limit && settle < kSettleTicks; ++k) {
-    const double t_s = tick_s(k);
-    step(r, t_s, s.people);
-    const firmware::CycleRecord& rec = r.cycle.last_record();
-    std::array<control::JointVec, 2> q{};
-    std::array<control::JointVec, 2> qd{};
-    bool have = false;
-    sent_pose(r, q, qd, have);
-    double dist = std::numeric_limits<double>::infinity();
-    if (have && r.world.person_count > 0) {
+  TickInput in;
+  for (std::int64_t k = 0; k < limit && settle < kSettleTicks; ++k) {
+    in.t_s = tick_s(k);
+    step(r, in.t_s, s.people);
+    in.record = &r.cycle.last_record();
+    sent_pose(r, in.q_sent, in.qd_sent, in.have_sent);
+    for (int a = 0; a < 2; ++a) {
+      const auto ai = static_cast<std::size_t>(a);
+      in.q_ref[ai] = r.ref[ai].q;
+      in.qd_ref[ai] = r.ref[ai].qd;
+      const control::ConstraintStateMachine& csm = stage->csm(a);
+      in.skill_active[ai] = csm.state() != control::CsmState::kIdle;
+      in.classes[ai] = csm.skill().classes;
+    }
+    follow_skills(r, events_seen, in.skill_number);
+    in.suspended = r.rt->suspended();
+    in.min_distance_m = std::numeric_limits<double>::infinity();
+    if (in.have_sent && r.world.person_count > 0) {
       std::array<control::ArmKinematics, 2> kin{};
       const std::array<control::JointVec, 2> zero{control::JointVec::Zero(),
                                                   control::JointVec::Zero()};
-      (void)control::compute_robot_kinematics(r.placed, q, zero, kin);
-      dist = min_distance(r.world, kin);
-      sum.min_distance_m = std::min(sum.min_distance_m, dist);
+      (void)control::compute_robot_kinematics(r.placed, in.q_sent, zero, kin);
+      in.min_distance_m = min_distance(r.world, kin);
     }
-    for (int a = 0; a < 2; ++a) {
-      const auto& ar = rec.control.arm[a];
-      if (ar.cdf >= 1e9) {
-        ++sum.forced_danger_ticks[a];
-      } else {
-        sum.max_danger[a] = std::max(sum.max_danger[a], ar.cdf);
-      }
-      bool relaxed = false;
-      for (const std::uint8_t c : ar.cs)
-        relaxed = relaxed || c == 0;
-      sum.relaxed_ticks[a] += relaxed ? 1 : 0;
-      sum.modified_ticks[a] += ar.modified ? 1 : 0;
-    }
-    sum.firmware_faults |= rec.faults;
-    sum.fault_ticks += rec.faults != 0 ? 1 : 0;
-    trace_row(trace.get(), t_s, rec, r.rt->suspended(), q, qd, dist);
-    write_frames(r, frames.get(), sum.frames_logged);
+    const TickDerived& d = acc.add_tick(in);
+    trace_row(trace.get(), in, d);
+    write_frames(r, frames.get(), acc);
     if (r.rt->state() != sim::RunState::kRunning) ++settle;
   }
-  sum.ticks = k;
   sum.completed = r.rt->state() == sim::RunState::kFinished;
   if (r.rt->state() == sim::RunState::kFailed) sum.irc5_error = r.rt->error();
   if (!sum.anyone) sum.min_distance_m = 0.0;
   sum.deadline_misses = r.timer.stats().late_wakeups + r.timer.stats().skipped_ticks;
   collect_skills(r, sum);
+  // Nobody in the cell and no fault: the run is its own nominal run.
+  if (!sum.anyone && s.faults.empty() && sum.completed)
+    sum.nominal_completion_time_s = sum.completion_time_s;
   if (std::fflush(frames.get()) != 0 || std::fflush(trace.get()) != 0)
     throw std::runtime_error("cannot write the outputs in " + out_dir);
-  File summary = open_out(dir / "summary.json");
-  const std::string js = to_json(sum, s).dump(2) + "\n";
-  if (std::fwrite(js.data(), 1, js.size(), summary.get()) != js.size())
-    throw std::runtime_error("cannot write " + (dir / "summary.json").string());
+  write_json((dir / "summary.json").string(), summary_json(sum, s));
   return sum;
 }
 

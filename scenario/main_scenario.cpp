@@ -1,5 +1,9 @@
 // tcss-scenario: runs a closed-loop scenario in lockstep. See `tcss-scenario --help` and
 // docs/scenarios.md.
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cstdio>
 #include <exception>
 #include <fstream>
@@ -25,6 +29,8 @@ Writes into OUT/<scenario name>/:
   frames.log     every frame on the sensor, controller and axes buses (candump, docs/logs.md)
   trace.csv      one row per tick: danger, constraint state, set points, distance
   summary.json   completion, distances, danger, suspensions, skills, faults
+  report.html    the figures of the run (PNG plots) and the policies side by side, made by
+                 scripts/report.py with /usr/bin/python3 and matplotlib
 
 options:
   --out DIR      output directory (default out)
@@ -32,12 +38,49 @@ options:
   --no-baselines do not also run the scenario with avoidance off and stop-only (by default
                  they run after a qp or nullspace scenario; their figures go into
                  summary.json "baselines", their outputs into baselines/off/ and
-                 baselines/stop_only/)
+                 baselines/stop_only/), nor the nominal run (nobody in the cell, no
+                 fault, same law: summary.json "nominal_completion_time_s",
+                 baselines/nominal/)
+  --no-report    do not write report.html
   -h, --help     this text
 
 exit status: 0 the programs completed, 1 they did not (failed or out of time), 2 bad input
 (bad scenario file with file:line, unreadable file, bad option)
 )";
+
+extern "C" char** environ;
+
+/// Runs scripts/report.py on the run's directory. A missing /usr/bin/python3 or matplotlib is
+/// a warning: the run's outputs stand without the report.
+void write_report(const std::string& dir, bool quiet) {
+  const char* python = "/usr/bin/python3";
+  const char* script = TCSS_REPORT_SCRIPT;
+  if (::access(python, X_OK) != 0) {
+    std::fprintf(stderr,
+                 "tcss-scenario: warning: no report.html: %s not found (install python3 and "
+                 "python3-matplotlib, scripts/deps.sh)\n",
+                 python);
+    return;
+  }
+  std::string d = dir;
+  std::string q = "--quiet";
+  std::string sc = script;
+  std::string py = python;
+  char* args[] = {py.data(), sc.data(), d.data(), quiet ? q.data() : nullptr, nullptr};
+  std::fflush(stdout);  // our lines first, then the script's
+  pid_t pid = 0;
+  if (posix_spawn(&pid, python, nullptr, nullptr, args, environ) != 0) {
+    std::fprintf(stderr, "tcss-scenario: warning: no report.html: cannot run %s\n", python);
+    return;
+  }
+  int status = 0;
+  if (waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    std::fprintf(stderr, "tcss-scenario: warning: no report.html: %s %s failed%s\n", python, script,
+                 WIFEXITED(status) && WEXITSTATUS(status) == 3
+                     ? " (matplotlib missing: install python3-matplotlib, scripts/deps.sh)"
+                     : "");
+  }
+}
 
 int usage_error(const std::string& msg) {
   std::fprintf(stderr, "tcss-scenario: %s\n(see tcss-scenario --help)\n", msg.c_str());
@@ -51,6 +94,7 @@ int main(int argc, char** argv) {
   std::string file;
   bool quiet = false;
   bool baselines = true;
+  bool report = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -64,6 +108,8 @@ int main(int argc, char** argv) {
       quiet = true;
     } else if (a == "--no-baselines") {
       baselines = false;
+    } else if (a == "--no-report") {
+      report = false;
     } else if (!a.empty() && a[0] == '-') {
       return usage_error("unknown option " + a);
     } else if (file.empty()) {
@@ -92,6 +138,21 @@ int main(int argc, char** argv) {
           s.duration_s, sum.suspensions, sum.resumptions, sum.max_danger[0], sum.max_danger[1],
           dir.c_str());
     }
+    const std::string path = dir + "/summary.json";
+    nlohmann::ordered_json js;
+    {
+      std::ifstream in(path);
+      js = nlohmann::ordered_json::parse(in);
+    }
+    if (baselines && js["nominal_completion_time_s"].is_null()) {
+      // The same task with nobody in the cell and no fault, same law (docs/scenarios.md).
+      tcss::scenario::Scenario ns = s;
+      ns.people.people.clear();
+      ns.faults.clear();
+      const tcss::scenario::RunSummary nsum =
+          tcss::scenario::run_lockstep(ns, dir + "/baselines/nominal");
+      if (nsum.completed) js["nominal_completion_time_s"] = nsum.completion_time_s;
+    }
     if (baselines && (s.law == tcss::scenario::ScenarioLaw::kQp ||
                       s.law == tcss::scenario::ScenarioLaw::kNullSpace)) {
       // The same scenario with avoidance off and with stop-only (docs/scenarios.md), side by
@@ -103,12 +164,7 @@ int main(int argc, char** argv) {
         bs.law = law;
         const std::string bdir = dir + "/baselines/" + tcss::scenario::to_string(law);
         const tcss::scenario::RunSummary bsum = tcss::scenario::run_lockstep(bs, bdir);
-        nlohmann::ordered_json j;
-        j["completed"] = bsum.completed;
-        j["completion_time_s"] = bsum.completed ? bsum.completion_time_s : -1.0;
-        j["min_distance_m"] = bsum.min_distance_m;
-        j["suspensions"] = bsum.suspensions;
-        b[tcss::scenario::to_string(law)] = j;
+        b[tcss::scenario::to_string(law)] = tcss::scenario::baseline_json(bsum);
         if (!quiet) {
           std::printf(
               "  baseline %-9s %s in %.3f s, %d suspension(s), min distance %.3f m\n",
@@ -117,17 +173,10 @@ int main(int argc, char** argv) {
               bsum.suspensions, bsum.min_distance_m);
         }
       }
-      const std::string path = dir + "/summary.json";
-      nlohmann::ordered_json js;
-      {
-        std::ifstream in(path);
-        js = nlohmann::ordered_json::parse(in);
-      }
       js["baselines"] = b;
-      std::ofstream o(path);
-      o << js.dump(2) << "\n";
-      if (!o) throw std::runtime_error("cannot write " + path);
     }
+    tcss::scenario::write_json(path, js);
+    if (report) write_report(dir, quiet);
     return sum.completed ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tcss-scenario: %s\n", e.what());

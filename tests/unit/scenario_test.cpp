@@ -5,10 +5,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "scenario/lockstep.hpp"
 #include "scenario/scenario_file.hpp"
@@ -38,6 +41,130 @@ Scenario load(const std::string& name) {
   return s;
 }
 
+/// The summary's keys are there and agree with each other (docs/scenarios.md).
+void expect_consistent_summary(const nlohmann::json& j) {
+  for (const char* key : {"scenario",
+                          "mode",
+                          "bus",
+                          "law",
+                          "completed",
+                          "completion_time_s",
+                          "nominal_completion_time_s",
+                          "min_distance_m",
+                          "max_danger",
+                          "relaxed_cycles",
+                          "suspensions",
+                          "resumptions",
+                          "skills",
+                          "hard_constraint_max_error",
+                          "joint_limit_violations",
+                          "deadline_misses",
+                          "max_exec_us",
+                          "safe_stops",
+                          "faults",
+                          "frames",
+                          "frames_logged",
+                          "thresholds",
+                          "limits"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["mode"], "lockstep");
+  EXPECT_EQ(j["bus"], "memory");
+  const auto& fr = j["frames"];
+  EXPECT_EQ(fr["sensor"].get<std::uint64_t>() + fr["controller"].get<std::uint64_t>() +
+                fr["axes"].get<std::uint64_t>(),
+            j["frames_logged"].get<std::uint64_t>());
+  EXPECT_GT(fr["sensor"].get<std::uint64_t>(), 0u);
+  EXPECT_GT(fr["controller"].get<std::uint64_t>(), 0u);
+  EXPECT_GT(fr["axes"].get<std::uint64_t>(), 0u);
+  std::int64_t modified = 0;
+  for (const char* arm : {"left", "right"}) {
+    const auto& rc = j["relaxed_cycles"][arm];
+    for (const char* c : {"null", "soft", "skill"}) {
+      EXPECT_GE(rc[c].get<std::int64_t>(), 0) << arm << " " << c;
+      // a relaxed cycle is a tick with the law's set point
+      EXPECT_LE(rc[c].get<std::int64_t>(), j["modified_ticks"][arm].get<std::int64_t>());
+    }
+    EXPECT_LE(rc["null"].get<std::int64_t>() + rc["soft"].get<std::int64_t>(),
+              j["modified_ticks"][arm].get<std::int64_t>());
+    modified += j["modified_ticks"][arm].get<std::int64_t>();
+    ASSERT_EQ(j["limits"]["joints"][arm].size(), 7u);
+    for (const auto& l : j["limits"]["joints"][arm]) {
+      EXPECT_LT(l["q_min_rad"].get<double>(), l["q_max_rad"].get<double>());
+      EXPECT_GT(l["qd_max_radps"].get<double>(), 0.0);
+      EXPECT_GT(l["qdd_max_radps2"].get<double>(), 0.0);
+    }
+  }
+  if (modified == 0) {
+    for (const char* arm : {"left", "right"})
+      EXPECT_EQ(j["relaxed_cycles"][arm]["soft"], 0);
+  }
+  const auto& h = j["hard_constraint_max_error"];
+  EXPECT_EQ(h["max"].get<double>(),
+            std::max(h["position_m"].get<double>(), h["orientation_rad"].get<double>()));
+  EXPECT_GE(h["position_m"].get<double>(), h["left"]["position_m"].get<double>());
+  EXPECT_GE(h["position_m"].get<double>(), h["right"]["position_m"].get<double>());
+  EXPECT_LT(j["thresholds"]["cdf_low"].get<double>(), j["thresholds"]["cdf_mid"].get<double>());
+  EXPECT_LT(j["thresholds"]["cdf_mid"].get<double>(), j["thresholds"]["cdf_high"].get<double>());
+  EXPECT_GE(j["max_exec_us"].get<double>(), 0.0);
+}
+
+/// trace.csv as rows of cells with the header's names.
+struct Trace {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  [[nodiscard]] std::size_t col(const std::string& name) const {
+    const auto it = std::find(header.begin(), header.end(), name);
+    EXPECT_NE(it, header.end()) << name;
+    return static_cast<std::size_t>(it - header.begin());
+  }
+};
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream row(line);
+  std::string c;
+  while (std::getline(row, c, ','))
+    out.push_back(c);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+Trace read_trace(const std::string& path) {
+  Trace t;
+  std::ifstream in(path);
+  std::string line;
+  if (std::getline(in, line)) t.header = split(line);
+  while (std::getline(in, line))
+    t.rows.push_back(split(line));
+  return t;
+}
+
+/// The sent set points keep the joint limits but on the tick at the end of the task where the
+/// arm's set point passes from the law back to the controller's reference (the state machine
+/// idles): there the set point steps to the reference in one tick. At most one tick's worth
+/// (seven joints) of violations per arm, never of a position, and the first at that tick.
+void expect_limits_kept_but_at_handback(const nlohmann::json& j, const Trace& t) {
+  for (const auto& [k, arm] : {std::pair{"l", "left"}, std::pair{"r", "right"}}) {
+    const auto& v = j["joint_limit_violation_detail"]["sent"][arm];
+    EXPECT_EQ(v["position"], 0) << arm;
+    EXPECT_LE(v["velocity"].get<int>(), 7) << arm;
+    EXPECT_LE(v["acceleration"].get<int>(), 7) << arm;
+    const auto& ref = j["joint_limit_violation_detail"]["reference"][arm];
+    EXPECT_EQ(
+        ref["position"].get<int>() + ref["velocity"].get<int>() + ref["acceleration"].get<int>(), 0)
+        << arm;
+    const auto& first = j["joint_limit_violation_detail"]["first_s"][arm];
+    if (first.is_null()) continue;
+    const std::size_t mod = t.col(std::string("modified_") + k);
+    std::string handback;
+    for (std::size_t r = 1; r < t.rows.size() && handback.empty(); ++r) {
+      if (t.rows[r - 1][mod] == "1" && t.rows[r][mod] == "0") handback = t.rows[r][0];
+    }
+    ASSERT_FALSE(handback.empty()) << arm;
+    EXPECT_NEAR(first.get<double>(), std::stod(handback), 1e-9) << arm;
+  }
+}
+
 nlohmann::json run(const std::string& name, const std::string& tag) {
   const Scenario s = load(name);
   const RunSummary sum = run_lockstep(s, out_dir(tag));
@@ -46,6 +173,7 @@ nlohmann::json run(const std::string& name, const std::string& tag) {
   EXPECT_EQ(j["scenario"], name);
   EXPECT_EQ(j["mode"], "lockstep");
   EXPECT_EQ(j["deadline_misses"], 0);
+  expect_consistent_summary(j);
   return j;
 }
 
@@ -83,12 +211,54 @@ TEST(Scenario, EmptyCellCompletesAndNeverRelaxes) {
   EXPECT_EQ(j["suspensions"], 0);
   EXPECT_EQ(j["resumptions"], 0);
   EXPECT_EQ(j["faults"]["firmware_fault_bits"], 0);
+  // nobody and no fault: the run is its own nominal run; the set points pass through, so the
+  // hard coordinates follow the reference to the joint stream's quantisation
+  EXPECT_EQ(j["nominal_completion_time_s"], j["completion_time_s"]);
+  EXPECT_LT(j["hard_constraint_max_error"]["max"].get<double>(), 1e-3);
+  expect_limits_kept_but_at_handback(j, read_trace(out_dir("empty") + "/trace.csv"));
+  EXPECT_EQ(j["safe_stops"], 0);
+  for (const char* arm : {"left", "right"}) {
+    for (const char* c : {"null", "soft", "skill"})
+      EXPECT_EQ(j["relaxed_cycles"][arm][c], 0) << arm << " " << c;
+  }
   std::ifstream trace(out_dir("empty") + "/trace.csv");
   std::string line;
-  int rows = -1;  // the header
-  while (std::getline(trace, line))
+  std::getline(trace, line);
+  // the documented columns, by name (docs/scenarios.md)
+  std::vector<std::string> header;
+  {
+    std::stringstream h(line);
+    std::string c;
+    while (std::getline(h, c, ','))
+      header.push_back(c);
+  }
+  const auto has = [&](const std::string& c) {
+    return std::find(header.begin(), header.end(), c) != header.end();
+  };
+  for (const char* c : {"t_s",           "danger_l",       "cs_r",
+                        "suspended",     "min_distance_m", "skill_l",
+                        "skill_r",       "returns_l",      "returns_r",
+                        "reaction_l",    "q_ref_l1",       "qd_ref_r7",
+                        "qdd_l1",        "qdd_r7",         "x_l",
+                        "rz_r",          "sw_l",           "x_ref_l",
+                        "rz_ref_r",      "sw_ref_r",       "hard_pos_err_l",
+                        "hard_ori_err_r"})
+    EXPECT_TRUE(has(c)) << c;
+  int rows = 0;
+  std::size_t skill_col = std::find(header.begin(), header.end(), "skill_l") - header.begin();
+  int max_skill = 0;
+  while (std::getline(trace, line)) {
     ++rows;
+    std::stringstream row(line);
+    std::string cell;
+    std::size_t n = 0;
+    for (; std::getline(row, cell, ','); ++n) {
+      if (n == skill_col) max_skill = std::max(max_skill, std::stoi(cell));
+    }
+    EXPECT_EQ(n, header.size()) << "row " << rows;
+  }
   EXPECT_EQ(rows, j["ticks"].get<int>());
+  EXPECT_EQ(max_skill, 3);
   EXPECT_GT(j["frames_logged"].get<int>(), 1000);
 }
 
@@ -108,6 +278,14 @@ TEST(Scenario, DefaultRelaxesSuspendsAndCompletes) {
   EXPECT_EQ(j["resumptions"], j["suspensions"]);
   EXPECT_GT(j["min_distance_m"].get<double>(), 0.0);
   EXPECT_EQ(j["faults"]["firmware_fault_bits"], 0);
+  EXPECT_EQ(j["safe_stops"], 0);
+  // the hard coordinates (rx ry of the dual-arm skill) follow the reference
+  EXPECT_LT(j["hard_constraint_max_error"]["max"].get<double>(), 1e-3);
+  expect_limits_kept_but_at_handback(j, read_trace(out_dir("default") + "/trace.csv"));
+  // the law evades by self-motion and by the soft coordinates; nothing is done in the
+  // null space alone without the law making the set point
+  EXPECT_GT(j["relaxed_cycles"]["left"]["null"].get<int>(), 0);
+  EXPECT_GT(j["relaxed_cycles"]["left"]["soft"].get<int>(), 0);
   // the left arm's constraints are first relaxed during the dual-arm skill (skill 2)
   std::ifstream trace(out_dir("default") + "/trace.csv");
   std::string line;
@@ -140,6 +318,11 @@ TEST(Scenario, StandingPersonSuspendsThenTheTaskResumes) {
   EXPECT_GE(j["suspensions"].get<int>(), 1);
   EXPECT_EQ(j["resumptions"], j["suspensions"]);
   EXPECT_GT(j["max_danger"]["left"].get<double>(), 3.0);
+  expect_limits_kept_but_at_handback(j, read_trace(out_dir("standing") + "/trace.csv"));
+  // The hard orientation of the dual-arm skill is not held here (docs/scenarios.md: about
+  // 2.7 rad at most), so no bound on hard_constraint_max_error is asserted; it is reported.
+  EXPECT_GE(j["hard_constraint_max_error"]["max"].get<double>(),
+            j["hard_constraint_max_error"]["held"]["max"].get<double>());
 }
 
 // GIVEN the default scenario
@@ -148,12 +331,23 @@ TEST(Scenario, StandingPersonSuspendsThenTheTaskResumes) {
 TEST(Scenario, TwoRunsGiveTheSameBytes) {
   (void)run("default", "twice-a");
   (void)run("default", "twice-b");
-  for (const char* f : {"trace.csv", "summary.json", "frames.log"}) {
+  for (const char* f : {"trace.csv", "frames.log"}) {
     const std::string a = slurp(out_dir("twice-a") + "/" + f);
     const std::string b = slurp(out_dir("twice-b") + "/" + f);
     EXPECT_FALSE(a.empty()) << f;
     EXPECT_TRUE(a == b) << f << " differs between two runs";
   }
+  // summary.json: all but the measured execution time and its tick (this machine's,
+  // docs/scenarios.md)
+  const std::string ta = slurp(out_dir("twice-a") + "/summary.json");
+  const std::string tb = slurp(out_dir("twice-b") + "/summary.json");
+  auto a = nlohmann::ordered_json::parse(ta);
+  auto b = nlohmann::ordered_json::parse(tb);
+  for (const char* key : {"max_exec_us", "max_exec_at_s"}) {
+    EXPECT_EQ(a.erase(key), 1u) << key;
+    EXPECT_EQ(b.erase(key), 1u) << key;
+  }
+  EXPECT_EQ(a.dump(), b.dump());
 }
 
 // GIVEN the baselines: law "off" on the default scenario, law "stop_only" on the standing one
@@ -168,6 +362,14 @@ TEST(Scenario, BaselinesForwardTheSetPoints) {
   EXPECT_EQ(a.modified_ticks[0] + a.modified_ticks[1], 0);
   EXPECT_EQ(a.suspensions, 0);
   EXPECT_GT(a.max_danger[0], 3.0);
+  // forwarded set points are the controller's: within the limits, hard coordinates exact
+  const nlohmann::json ja = nlohmann::json::parse(slurp(out_dir("baseline-off") + "/summary.json"));
+  EXPECT_EQ(ja["joint_limit_violations"], 0);
+  EXPECT_LT(ja["hard_constraint_max_error"]["max"].get<double>(), 1e-9);
+  for (const char* arm : {"left", "right"}) {
+    for (const char* c : {"null", "soft", "skill"})
+      EXPECT_EQ(ja["relaxed_cycles"][arm][c], 0) << arm << " " << c;
+  }
   Scenario stop = load("standing");
   stop.law = ScenarioLaw::kStopOnly;
   const RunSummary b = run_lockstep(stop, out_dir("baseline-stop-only"));
@@ -175,6 +377,10 @@ TEST(Scenario, BaselinesForwardTheSetPoints) {
   EXPECT_EQ(b.modified_ticks[0] + b.modified_ticks[1], 0);
   EXPECT_GE(b.suspensions, 1);
   EXPECT_EQ(b.resumptions, b.suspensions);
+  EXPECT_EQ(b.limit_violations[0].total() + b.limit_violations[1].total(), 0);
+  EXPECT_LT(std::max(b.hard_error[0].orientation_rad, b.hard_error[1].orientation_rad), 1e-9);
+  EXPECT_EQ(b.relaxed_cycles[0].soft + b.relaxed_cycles[0].skill + b.relaxed_cycles[0].null_space,
+            0);
 }
 
 struct BadCase {

@@ -1,0 +1,169 @@
+// The per-tick outputs of a scenario run and its summary (docs/scenarios.md): a runner hands
+// every tick to a SummaryAccumulator, which derives what the thesis's figures need (forward
+// kinematics of the sent and of the reference set points, joint accelerations, hard-constraint
+// errors, joint-limit checks) and folds it into a RunSummary; trace_row() writes the tick's
+// trace.csv row from the same figures, summary_json() the summary. Any runner (lockstep or
+// real time) calls the same code, so their outputs mean the same.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "control/arm_types.hpp"
+#include "control/constraints.hpp"
+#include "control/qp_law.hpp"
+#include "control/robot_model.hpp"
+#include "firmware/telemetry.hpp"
+
+namespace tcss::scenario {
+
+struct Scenario;
+
+/// One skill of one arm as the emulated IRC5 ran it (run events kSkillStart / kSkillEnd).
+struct SkillSpan {
+  int number = 0;          ///< 1-based, in program order
+  std::string const_type;  ///< the six-character constType
+  std::string rel_type;    ///< relType of a dual-arm skill, else empty
+  double start_s = -1.0;
+  double end_s = -1.0;  ///< -1: never ended
+};
+
+/// Ticks in which the law made the arm's set point with a coordinate of the class relaxed
+/// (docs/scenarios.md, "relaxed_cycles").
+struct RelaxedCycles {
+  std::int64_t null_space = 0;  ///< only the swivel relaxed: evasion by self-motion alone
+  std::int64_t soft = 0;        ///< a soft coordinate (constType '1') relaxed
+  std::int64_t skill = 0;       ///< a skill coordinate (constType '2') relaxed
+};
+
+/// Largest deviation of a hard TCP coordinate (constType '3') from its reference.
+struct HardError {
+  double position_m = 0.0;      ///< max |x_i - x_ref_i| over the hard i of x y z
+  double orientation_rad = 0.0;  ///< max |e_i| over the hard i of rx ry rz, e = log(R_ref R^T)
+  /// The same over the hard coordinates held, i.e. without a return trajectory running.
+  double held_position_m = 0.0;
+  double held_orientation_rad = 0.0;
+};
+
+/// Samples (tick, joint) outside the robot model's limits (control::kinematic_limits). The
+/// velocity counts the set point's velocity and the velocity its position step implies.
+struct LimitViolations {
+  std::int64_t position = 0;
+  std::int64_t velocity = 0;
+  std::int64_t acceleration = 0;
+  [[nodiscard]] std::int64_t total() const noexcept { return position + velocity + acceleration; }
+};
+
+struct RunSummary {
+  std::string scenario;
+  std::string law;
+  std::string mode = "lockstep";
+  std::string bus = "memory";
+  bool completed = false;         ///< every program ran to its end
+  double completion_time_s = -1;  ///< when the last program ended; -1: not completed
+  /// The same task with nobody in the cell and no faults, same law; -1: not known (not run,
+  /// or it did not complete).
+  double nominal_completion_time_s = -1;
+  std::string irc5_error;  ///< why the emulated IRC5 failed, if it did
+  std::int64_t ticks = 0;
+  bool anyone = false;                 ///< at least one person in the scenario
+  double min_distance_m = 0.0;         ///< person surface to robot link surface, over the run
+  std::array<double, 2> max_danger{};  ///< per arm, over ticks with a measured danger
+  std::array<std::int64_t, 2> forced_danger_ticks{};  ///< danger forced to maximum (stale board)
+  std::array<std::int64_t, 2> relaxed_ticks{};        ///< some constraint relaxed (cs = 0)
+  std::array<std::int64_t, 2> modified_ticks{};       ///< the law made the set point
+  std::array<RelaxedCycles, 2> relaxed_cycles{};
+  std::array<HardError, 2> hard_error{};
+  std::array<LimitViolations, 2> limit_violations{};      ///< of the sent set points
+  std::array<LimitViolations, 2> ref_limit_violations{};  ///< of the controller's reference
+  std::array<double, 2> first_violation_s{-1.0, -1.0};    ///< first sent violation; -1: none
+  std::int64_t qp_relaxed_ticks = 0;   ///< the QP solved a relaxed problem (docs/qp-law.md)
+  std::int64_t qp_fallback_ticks = 0;  ///< no QP solution: the law braked
+  int suspensions = 0;
+  int resumptions = 0;
+  std::array<std::vector<SkillSpan>, 2> skills{};
+  std::uint64_t deadline_misses = 0;
+  std::int64_t max_exec_ns = 0;  ///< the tick's measured time over its phases, max over ticks
+  double max_exec_t_s = 0.0;     ///< the tick it was measured at
+  std::array<std::int64_t, 2> hold_episodes{};  ///< supervisor holds begun, per arm
+  std::array<std::int64_t, 2> hold_ticks{};
+  int fault_latches = 0;              ///< fault bits newly latched by the supervisor
+  std::uint32_t firmware_faults = 0;  ///< the supervisor's fault bits, OR-ed over the run
+  std::int64_t fault_ticks = 0;       ///< ticks with a fault bit set
+  std::uint64_t frames_logged = 0;
+  std::array<std::uint64_t, 3> frames{};  ///< per bus: sensor, controller, axes
+  control::CsmThresholds thresholds{};
+  std::array<control::ArmJointLimits, 2> joint_limits{};
+};
+
+/// What a runner knows of one tick once the firmware's tick and the axes computer have run.
+struct TickInput {
+  double t_s = 0.0;
+  const firmware::CycleRecord* record = nullptr;  ///< the firmware's record of the tick
+  bool have_sent = false;                         ///< both arms have a sent set point
+  std::array<control::JointVec, 2> q_sent{};      ///< the set point sent to the axes
+  std::array<control::JointVec, 2> qd_sent{};
+  std::array<control::JointVec, 2> q_ref{};  ///< the controller's (IRC5's) reference
+  std::array<control::JointVec, 2> qd_ref{};
+  /// The constraint classes of the arm's skill in the firmware (valid where skill_active).
+  std::array<std::array<control::ConstraintClass, control::kTaskDim>, 2> classes{};
+  std::array<bool, 2> skill_active{};
+  std::array<int, 2> skill_number{};  ///< the IRC5's skill in force, 1-based; 0: none
+  bool suspended = false;             ///< the IRC5 has the arms' path stopped
+  double min_distance_m = 0.0;        ///< infinity: nobody in the cell
+};
+
+/// What the accumulator derives from a tick (also written to trace.csv).
+struct TickDerived {
+  std::array<control::TaskVec, 2> x_sent{};  ///< x y z rx ry rz sw of the sent set point
+  std::array<control::TaskVec, 2> x_ref{};   ///< the same of the reference
+  std::array<control::JointVec, 2> qdd{};    ///< (qd_k - qd_{k-1}) / 4 ms of the sent qd
+  std::array<double, 2> hard_pos_err_m{};    ///< this tick; 0 without a hard coordinate
+  std::array<double, 2> hard_ori_err_rad{};
+};
+
+class SummaryAccumulator {
+ public:
+  /// `placed`: both arms placed in the cell (the firmware's model); `sum` is filled tick by
+  /// tick (its thresholds and joint limits are set here).
+  SummaryAccumulator(const control::RobotModel& placed, const control::CsmThresholds& thresholds,
+                     double dt_s, RunSummary& sum);
+
+  /// Folds one tick into the summary. Allocation-free.
+  const TickDerived& add_tick(const TickInput& in) noexcept;
+
+  /// Counts the frames a runner logged from bus `bus` (0 sensor, 1 controller, 2 axes).
+  void add_frames(int bus, std::uint64_t n) noexcept;
+
+ private:
+  control::RobotModel model_;
+  double dt_s_;
+  RunSummary& sum_;
+  TickDerived d_{};
+  bool have_prev_ = false;
+  bool have_prev_ref_ = false;
+  std::array<control::JointVec, 2> prev_q_{};
+  std::array<control::JointVec, 2> prev_qd_{};
+  std::array<control::JointVec, 2> prev_q_ref_{};
+  std::array<control::JointVec, 2> prev_qd_ref_{};
+  std::array<bool, 2> was_holding_{};
+  std::uint32_t prev_faults_ = 0;
+};
+
+/// trace.csv (docs/scenarios.md): the header line and one row per tick.
+void trace_header(std::FILE* f);
+void trace_row(std::FILE* f, const TickInput& in, const TickDerived& d);
+
+/// summary.json of a run (docs/scenarios.md).
+[[nodiscard]] nlohmann::ordered_json summary_json(const RunSummary& s, const Scenario& sc);
+/// The figures of a baseline run for summary.json "baselines".
+[[nodiscard]] nlohmann::ordered_json baseline_json(const RunSummary& s);
+/// Writes `j` to `path` (throws std::runtime_error when it cannot).
+void write_json(const std::string& path, const nlohmann::ordered_json& j);
+
+}  // namespace tcss::scenario

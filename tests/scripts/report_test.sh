@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# The report of a scenario run (docs/scenarios.md): tcss-scenario writes report.html, which
+# links every PNG it shows by a relative name; each of them exists and is a PNG; report.py
+# refuses a directory without outputs. Without Debian's python3 and matplotlib the report
+# cannot be made: then tcss-scenario must warn and still exit by the run's result.
+set -euo pipefail
+SRC=$1
+BUILD=$2
+BIN=$BUILD/bin/tcss-scenario
+OUT=$(mktemp -d)
+trap 'rm -rf "$OUT"' EXIT
+
+set +e
+"$BIN" --out "$OUT" --quiet "$SRC/scenarios/empty.toml" 2>"$OUT/err"
+rc=$?
+set -e
+test "$rc" -eq 0 || { echo "exit status $rc"; cat "$OUT/err"; exit 1; }
+DIR=$OUT/empty
+if ! /usr/bin/python3 -c 'import matplotlib' 2>/dev/null; then
+  grep -q "warning: no report.html" "$OUT/err" || { echo "no warning without matplotlib"; exit 1; }
+  echo "report_test: matplotlib missing, the warning was given"
+  exit 0
+fi
+test -s "$DIR/report.html" || { echo "no report.html"; cat "$OUT/err"; exit 1; }
+test ! -s "$OUT/err" || { echo "stderr not empty:"; cat "$OUT/err"; exit 1; }
+grep -q "Policies" "$DIR/report.html"
+grep -q "completed in" "$DIR/report.html"
+mapfile -t pngs < <(grep -o 'src="[^"]*"' "$DIR/report.html" | sed 's/^src="//; s/"$//')
+test "${#pngs[@]}" -ge 10 || { echo "only ${#pngs[@]} images"; exit 1; }
+for p in "${pngs[@]}"; do
+  case "$p" in
+    /* | *..* | *://*) echo "not a relative link: $p"; exit 1 ;;
+  esac
+  test -s "$DIR/$p" || { echo "missing $p"; exit 1; }
+  sig=$(head -c 8 "$DIR/$p" | od -An -tx1 | tr -d ' \n')
+  test "$sig" = "89504e470d0a1a0a" || { echo "$p is not a PNG ($sig)"; exit 1; }
+done
+# every PNG written is shown
+for f in "$DIR"/*.png; do
+  grep -q "src=\"$(basename "$f")\"" "$DIR/report.html" || { echo "$(basename "$f") not linked"; exit 1; }
+done
+
+# --no-report: no page
+rm -f "$DIR/report.html"
+"$BIN" --out "$OUT" --quiet --no-report "$SRC/scenarios/empty.toml"
+test ! -e "$DIR/report.html" || { echo "--no-report wrote report.html"; exit 1; }
+
+# report.py on a directory without outputs: exit status 2 with a message
+mkdir -p "$OUT/nothing"
+set +e
+/usr/bin/python3 "$SRC/scripts/report.py" "$OUT/nothing" 2>"$OUT/err2"
+rc=$?
+set -e
+test "$rc" -eq 2 || { echo "report.py on an empty directory: exit $rc"; exit 1; }
+grep -q "summary.json" "$OUT/err2"
+echo "report_test: ok"

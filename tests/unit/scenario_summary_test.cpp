@@ -1,0 +1,173 @@
+// The per-tick summary of a scenario run (scenario/summary.hpp, docs/scenarios.md): relaxed
+// cycles by constraint class, safe stops, hard-constraint errors and joint-limit checks from
+// hand-made ticks, without heap use per tick.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "alloc_counter.hpp"
+#include "control/robot_model.hpp"
+#include "scenario/summary.hpp"
+#include "sim/irc5_runtime.hpp"
+
+namespace tcss::scenario {
+namespace {
+
+using control::ConstraintClass;
+
+control::RobotModel yumi() {
+  control::RobotModel m;
+  const auto r =
+      control::load_robot_model_file(std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml", m);
+  EXPECT_TRUE(r.ok()) << r.message();
+  return m;
+}
+
+struct Fixture {
+  control::RobotModel model = yumi();
+  RunSummary sum;
+  SummaryAccumulator acc{model, control::CsmThresholds{}, 0.004, sum};
+  firmware::CycleRecord rec;
+  TickInput in;
+  Fixture() {
+    const auto pose = sim::default_start_pose();
+    in.record = &rec;
+    in.have_sent = true;
+    for (int a = 0; a < 2; ++a) {
+      in.q_sent[a] = pose[a];
+      in.q_ref[a] = pose[a];
+      in.qd_sent[a].setZero();
+      in.qd_ref[a].setZero();
+      in.skill_active[a] = true;
+      // x soft, y skill, z rx ry rz hard, swivel null
+      in.classes[a] = {ConstraintClass::kSoft, ConstraintClass::kSkill, ConstraintClass::kHard,
+                       ConstraintClass::kHard, ConstraintClass::kHard, ConstraintClass::kHard,
+                       ConstraintClass::kNull};
+    }
+    in.min_distance_m = std::numeric_limits<double>::infinity();
+  }
+  void tick(bool modified, std::array<std::uint8_t, 7> cs) {
+    rec.control.arm[0].modified = modified;
+    rec.control.arm[0].cs = cs;
+    (void)acc.add_tick(in);
+  }
+};
+
+// GIVEN ticks of the left arm with the law making the set point and different coordinates
+//       relaxed, and one with a relaxation but the set point forwarded
+// WHEN they are accumulated
+// THEN each class counts the ticks with one of its coordinates relaxed; "null" only the ticks
+//      with the swivel alone relaxed; a forwarded set point counts nowhere
+TEST(ScenarioSummary, RelaxedCyclesCountByClass) {
+  Fixture f;
+  f.tick(true, {1, 1, 1, 1, 1, 1, 0});   // self-motion only
+  f.tick(true, {0, 1, 1, 1, 1, 1, 0});   // soft x
+  f.tick(true, {0, 0, 1, 1, 1, 1, 0});   // soft and skill
+  f.tick(true, {1, 1, 1, 1, 1, 1, 1});   // returning, nothing relaxed
+  f.tick(false, {0, 0, 1, 1, 1, 1, 0});  // stop-only: relaxed but forwarded
+  EXPECT_EQ(f.sum.relaxed_cycles[0].null_space, 1);
+  EXPECT_EQ(f.sum.relaxed_cycles[0].soft, 2);
+  EXPECT_EQ(f.sum.relaxed_cycles[0].skill, 1);
+  EXPECT_EQ(f.sum.relaxed_cycles[1].soft + f.sum.relaxed_cycles[1].null_space, 0);
+  EXPECT_EQ(f.sum.modified_ticks[0], 4);
+  EXPECT_EQ(f.sum.relaxed_ticks[0], 4);
+  EXPECT_EQ(f.sum.ticks, 5);
+}
+
+// GIVEN the supervisor holding the right arm on ticks 2-3 and 5, and fault bits latching one
+//       after the other
+// WHEN accumulated
+// THEN two hold episodes of three ticks, and two latches (one per new bit)
+TEST(ScenarioSummary, SafeStopsCountHoldEpisodesAndLatches) {
+  Fixture f;
+  const std::array<bool, 6> hold{false, true, true, false, true, false};
+  const std::array<std::uint32_t, 6> faults{0, 1, 1, 1, 3, 3};
+  for (int k = 0; k < 6; ++k) {
+    f.rec.reaction[1] = hold[k] ? firmware::Reaction::kHold : firmware::Reaction::kPassThrough;
+    f.rec.faults = faults[k];
+    (void)f.acc.add_tick(f.in);
+  }
+  EXPECT_EQ(f.sum.hold_episodes[1], 2);
+  EXPECT_EQ(f.sum.hold_ticks[1], 3);
+  EXPECT_EQ(f.sum.hold_episodes[0], 0);
+  EXPECT_EQ(f.sum.fault_latches, 2);
+  EXPECT_EQ(f.sum.firmware_faults, 3u);
+  EXPECT_EQ(f.sum.fault_ticks, 5);
+}
+
+// GIVEN a sent set point 10 mrad off the reference at the left arm's second joint
+// WHEN accumulated with every TCP coordinate hard, then with every coordinate soft
+// THEN the hard errors are those of the TCP (non-zero, of the size the lever gives) only while
+//      the coordinates are hard; the sent and reference TCPs differ in the trace figures
+TEST(ScenarioSummary, HardErrorIsTheTcpDeviationOfHardCoordinates) {
+  Fixture f;
+  f.in.classes[0].fill(ConstraintClass::kHard);
+  f.in.q_sent[0](1) += 0.01;
+  const TickDerived& d = f.acc.add_tick(f.in);
+  EXPECT_GT(d.hard_ori_err_rad[0], 1e-3);
+  EXPECT_LE(d.hard_ori_err_rad[0], 0.0100001);  // one joint's 10 mrad, split over the axes
+  EXPECT_GT(d.hard_pos_err_m[0], 1e-4);
+  EXPECT_LT(d.hard_pos_err_m[0], 0.01);  // a lever under 1 m
+  EXPECT_EQ(d.hard_pos_err_m[1], 0.0);
+  EXPECT_GT((d.x_sent[0] - d.x_ref[0]).norm(), 1e-4);
+  const double kept = f.sum.hard_error[0].orientation_rad;
+  EXPECT_EQ(kept, d.hard_ori_err_rad[0]);
+  f.in.classes[0].fill(ConstraintClass::kSoft);
+  f.in.q_sent[0](1) += 0.05;
+  const TickDerived& d2 = f.acc.add_tick(f.in);
+  EXPECT_EQ(d2.hard_ori_err_rad[0], 0.0);
+  EXPECT_EQ(f.sum.hard_error[0].orientation_rad, kept);
+}
+
+// GIVEN a left-arm velocity step past joint 1's velocity limit for one tick
+// WHEN accumulated
+// THEN one velocity violation, and the acceleration of the step (in and out) counts twice when
+//      it exceeds the acceleration limit; the reference stays clean
+TEST(ScenarioSummary, JointLimitViolationsAreCounted) {
+  Fixture f;
+  (void)f.acc.add_tick(f.in);
+  const control::KinematicLimits l = f.sum.joint_limits[0][0];
+  f.in.qd_sent[0](0) = l.qd_max_radps * 1.5;
+  const TickDerived& d = f.acc.add_tick(f.in);
+  EXPECT_NEAR(d.qdd[0](0), l.qd_max_radps * 1.5 / 0.004, 1e-6);
+  f.in.qd_sent[0](0) = 0.0;
+  (void)f.acc.add_tick(f.in);
+  EXPECT_EQ(f.sum.limit_violations[0].velocity, 1);
+  EXPECT_EQ(f.sum.limit_violations[0].position, 0);
+  const bool acc_exceeds = l.qd_max_radps * 1.5 / 0.004 > l.qdd_max_radps2;
+  EXPECT_EQ(f.sum.limit_violations[0].acceleration, acc_exceeds ? 2 : 0);
+  EXPECT_EQ(f.sum.ref_limit_violations[0].total(), 0);
+  EXPECT_EQ(f.sum.limit_violations[1].total(), 0);
+  EXPECT_NEAR(f.sum.first_violation_s[0], f.in.t_s, 0.0);
+  EXPECT_LT(f.sum.first_violation_s[1], 0.0);
+}
+
+// GIVEN a position step of 0.1 rad in one tick with zero velocity sent (the set point jumps)
+// WHEN accumulated
+// THEN it counts as a velocity violation (25 rad/s implied), in the sent set points only
+TEST(ScenarioSummary, APositionStepIsAVelocityViolation) {
+  Fixture f;
+  (void)f.acc.add_tick(f.in);
+  f.in.q_sent[1](2) += 0.1;
+  (void)f.acc.add_tick(f.in);
+  EXPECT_EQ(f.sum.limit_violations[1].velocity, 1);
+  EXPECT_EQ(f.sum.limit_violations[1].acceleration, 0);
+  EXPECT_EQ(f.sum.ref_limit_violations[1].total(), 0);
+}
+
+// GIVEN an accumulator after its first tick
+// WHEN many ticks are added
+// THEN nothing is allocated
+TEST(ScenarioSummary, AddTickDoesNotAllocate) {
+  Fixture f;
+  (void)f.acc.add_tick(f.in);
+  const std::size_t before = tcss::test::alloc_count();
+  for (int k = 0; k < 100; ++k) {
+    f.in.q_sent[0](2) += 1e-4;
+    f.tick(k % 2 == 0, {1, 0, 1, 1, 1, 1, 0});
+  }
+  EXPECT_EQ(tcss::test::alloc_count() - before, 0u);
+}
+
+}  // namespace
+}  // namespace tcss::scenario
