@@ -179,11 +179,18 @@ def fig_joints(tr, s, outdir, t, susp, k, name, what):
         ax.axhline(lims[j][lo], color="tab:red", ls="--", lw=0.8)
         ax.axhline(lims[j][hi], color="tab:red", ls="--", lw=0.8)
         span = lims[j][hi] - lims[j][lo]
-        ax.set_ylim(lims[j][lo] - 0.05 * span, lims[j][hi] + 0.05 * span)
+        bottom, top = lims[j][lo] - 0.08 * span, lims[j][hi] + 0.08 * span
+        ax.set_ylim(bottom, top)
+        # samples past the limits (off the scale): red marks at the edge
+        over = [(ti, top - 0.02 * span) for ti, x in zip(t, v) if x > lims[j][hi] + 1e-3]
+        under = [(ti, bottom + 0.02 * span) for ti, x in zip(t, v) if x < lims[j][lo] - 1e-3]
+        for pts, marker in ((over, "^"), (under, "v")):
+            if pts:
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], marker, color="tab:red", ms=5)
         ax.set_ylabel("j%d (%s)" % (j + 1, unit), fontsize=8)
     title = {"q": "positions", "qd": "velocities", "qdd": "accelerations"}[what]
-    axes[0].set_title("%s arm joint %s: sent (blue), reference (grey dashed), limits (red)" %
-                      (name, title), fontsize=9)
+    axes[0].set_title("%s arm joint %s: sent (blue), reference (grey dashed), limits (red), "
+                      "red marks past the limits" % (name, title), fontsize=9)
     axes[-1].set_xlabel("t (s)")
     return save(fig, outdir, "joints_%s_%s.png" % (name, what))
 
@@ -214,7 +221,7 @@ def policies(s):
                      else None, b.get("hard_constraint_max_error", {}).get("max")))
     out = ["<table><tr><th>policy</th><th>completed</th><th>completion time</th>"
            "<th>min distance</th><th>suspensions</th><th>relaxed cycles</th>"
-           "<th>hard error max</th></tr>"]
+           "<th>hard error max (m / rad)</th></tr>"]
     for r in rows:
         out.append("<tr><td>%s</td><td>%s</td><td>%s</td><td>%s</td><td>%d</td><td>%s</td>"
                    "<td>%s</td></tr>" % (html.escape(r[0]), "yes" if r[1] else "<b>no</b>",
@@ -225,6 +232,13 @@ def policies(s):
     if not s.get("baselines"):
         out.append("<p>No baselines in summary.json (law off/stop_only, or --no-baselines).</p>")
     return "\n".join(out)
+
+
+def violations(s):
+    n = s["joint_limit_violations"]
+    first = s.get("joint_limit_violation_detail", {}).get("first_s", {})
+    when = ["%s %.2f s" % (a, first[a]) for a in ("left", "right") if first.get(a) is not None]
+    return "%d" % n if not when else "%d (first: %s)" % (n, ", ".join(when))
 
 
 def headline(s):
@@ -248,7 +262,7 @@ def headline(s):
         ("hard constraint error", "%.2e m, %.2e rad (held, no return running: %.2e m, %.2e rad)"
          % (h["position_m"], h["orientation_rad"], h["held"]["position_m"],
             h["held"]["orientation_rad"])),
-        ("joint limit violations", str(s["joint_limit_violations"])),
+        ("joint limit violations", violations(s)),
         ("safe stops / faults", "%d / %s" % (s["safe_stops"],
                                             ", ".join(s["faults"]["firmware_faults"]) or "none")),
         ("deadline misses, max exec", "%d, %.0f µs at %.2f s (%s, this machine)" %
