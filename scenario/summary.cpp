@@ -148,9 +148,9 @@ const TickDerived& SummaryAccumulator::add_tick(const TickInput& in) noexcept {
     control::ArmKinematics ks;
     control::ArmKinematics kr;
     const control::ArmModel& arm = model_.arms[ai];
-    const bool ok_s = in.have_sent && control::compute_arm_kinematics(arm, in.q_sent[ai], zero,
-                                                                      ks) !=
-                                          control::KinematicsStatus::kNonFiniteInput;
+    const bool ok_s =
+        in.have_sent && control::compute_arm_kinematics(arm, in.q_sent[ai], zero, ks) !=
+                            control::KinematicsStatus::kNonFiniteInput;
     const bool ok_r = control::compute_arm_kinematics(arm, in.q_ref[ai], zero, kr) !=
                       control::KinematicsStatus::kNonFiniteInput;
     d_.x_sent[ai] = ok_s ? ks.x_task : control::TaskVec::Zero();
@@ -158,8 +158,8 @@ const TickDerived& SummaryAccumulator::add_tick(const TickInput& in) noexcept {
     d_.hard_pos_err_m[ai] = 0.0;
     d_.hard_ori_err_rad[ai] = 0.0;
     if (ok_s && ok_r && in.skill_active[ai]) {
-      const control::Vec3 e = control::orientation_error(kr.T_world_tcp.linear(),
-                                                         ks.T_world_tcp.linear());
+      const control::Vec3 e =
+          control::orientation_error(kr.T_world_tcp.linear(), ks.T_world_tcp.linear());
       HardError& h = sum_.hard_error[ai];
       for (int i = 0; i < control::kTcpDim; ++i) {
         if (in.classes[ai][static_cast<std::size_t>(i)] != ConstraintClass::kHard) continue;
@@ -188,7 +188,8 @@ const TickDerived& SummaryAccumulator::add_tick(const TickInput& in) noexcept {
       d_.qdd[ai].setZero();
     }
     const JointVec qdd_ref = (in.qd_ref[ai] - prev_qd_ref_[ai]) / dt_s_;
-    (void)check_limits(lim, in.q_ref[ai], in.qd_ref[ai], have_prev_ref_ ? &prev_q_ref_[ai] : nullptr,
+    (void)check_limits(lim, in.q_ref[ai], in.qd_ref[ai],
+                       have_prev_ref_ ? &prev_q_ref_[ai] : nullptr,
                        have_prev_ref_ ? &qdd_ref : nullptr, dt_s_, sum_.ref_limit_violations[ai]);
     prev_q_ref_[ai] = in.q_ref[ai];
     prev_qd_ref_[ai] = in.qd_ref[ai];
@@ -326,10 +327,10 @@ J hard_json(const std::array<HardError, 2>& h) {
   j["held"] = J{{"position_m", hp}, {"orientation_rad", ho}, {"max", std::max(hp, ho)}};
   for (int a = 0; a < 2; ++a) {
     const HardError& e = h[static_cast<std::size_t>(a)];
-    j[a == 0 ? "left" : "right"] =
-        J{{"position_m", e.position_m},
-          {"orientation_rad", e.orientation_rad},
-          {"held", J{{"position_m", e.held_position_m}, {"orientation_rad", e.held_orientation_rad}}}};
+    j[a == 0 ? "left" : "right"] = J{{"position_m", e.position_m},
+                                     {"orientation_rad", e.orientation_rad},
+                                     {"held", J{{"position_m", e.held_position_m},
+                                                {"orientation_rad", e.held_orientation_rad}}}};
   }
   return j;
 }

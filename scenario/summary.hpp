@@ -43,7 +43,7 @@ struct RelaxedCycles {
 
 /// Largest deviation of a hard TCP coordinate (constType '3') from its reference.
 struct HardError {
-  double position_m = 0.0;      ///< max |x_i - x_ref_i| over the hard i of x y z
+  double position_m = 0.0;       ///< max |x_i - x_ref_i| over the hard i of x y z
   double orientation_rad = 0.0;  ///< max |e_i| over the hard i of rx ry rz, e = log(R_ref R^T)
   /// The same over the hard coordinates held, i.e. without a return trajectory running.
   double held_position_m = 0.0;

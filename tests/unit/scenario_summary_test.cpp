@@ -41,7 +41,7 @@ struct Fixture {
       in.skill_active[a] = true;
       // x soft, y skill, z rx ry rz hard, swivel null
       in.classes[a] = {ConstraintClass::kSoft, ConstraintClass::kSkill, ConstraintClass::kHard,
-                       ConstraintClass::kHard, ConstraintClass::kHard, ConstraintClass::kHard,
+                       ConstraintClass::kHard, ConstraintClass::kHard,  ConstraintClass::kHard,
                        ConstraintClass::kNull};
     }
     in.min_distance_m = std::numeric_limits<double>::infinity();
