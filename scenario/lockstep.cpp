@@ -1,7 +1,5 @@
 #include "scenario/lockstep.hpp"
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -41,7 +42,8 @@ options:
                  baselines/stop_only/), nor the nominal run (nobody in the cell, no
                  fault, same law: summary.json "nominal_completion_time_s",
                  baselines/nominal/)
-  --no-report    do not write report.html
+  --no-report    do not write report.html (made by /usr/bin/python3, or the interpreter
+                 named by TCSS_REPORT_PYTHON; without it or matplotlib: a warning)
   -h, --help     this text
 
 exit status: 0 the programs completed, 1 they did not (failed or out of time), 2 bad input
@@ -53,7 +55,9 @@ extern "C" char** environ;
 /// Runs scripts/report.py on the run's directory. A missing /usr/bin/python3 or matplotlib is
 /// a warning: the run's outputs stand without the report.
 void write_report(const std::string& dir, bool quiet) {
-  const char* python = "/usr/bin/python3";
+  // Debian's python3 with python3-matplotlib (scripts/deps.sh); TCSS_REPORT_PYTHON overrides.
+  const char* env = std::getenv("TCSS_REPORT_PYTHON");
+  const char* python = env != nullptr && *env != '\0' ? env : "/usr/bin/python3";
   const char* script = TCSS_REPORT_SCRIPT;
   if (::access(python, X_OK) != 0) {
     std::fprintf(stderr,

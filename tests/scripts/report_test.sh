@@ -45,6 +45,17 @@ rm -f "$DIR/report.html"
 "$BIN" --out "$OUT" --quiet --no-report "$SRC/scenarios/empty.toml"
 test ! -e "$DIR/report.html" || { echo "--no-report wrote report.html"; exit 1; }
 
+# no interpreter: a warning that says what to install, and the run's own exit status
+set +e
+TCSS_REPORT_PYTHON=/nonexistent/python3 "$BIN" --out "$OUT" --quiet --no-baselines \
+  "$SRC/scenarios/empty.toml" 2>"$OUT/err3"
+rc=$?
+set -e
+test "$rc" -eq 0 || { echo "without python: exit $rc"; exit 1; }
+grep -q "warning: no report.html: /nonexistent/python3 not found" "$OUT/err3" || { cat "$OUT/err3"; exit 1; }
+grep -q "python3-matplotlib" "$OUT/err3"
+test ! -e "$DIR/report.html" || { echo "report.html without python"; exit 1; }
+
 # report.py on a directory without outputs: exit status 2 with a message
 mkdir -p "$OUT/nothing"
 set +e
