@@ -11,3 +11,6 @@ add_executable(tcss-scenario main_scenario.cpp)
 target_link_libraries(tcss-scenario PRIVATE tcss_scenario)
 # --mode realtime starts the tcss-firmware beside it.
 add_dependencies(tcss-scenario tcss-firmware)
+# The report it writes at the end of a run (docs/scenarios.md).
+target_compile_definitions(tcss-scenario
+                           PRIVATE TCSS_REPORT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/report.py")

@@ -25,6 +25,7 @@
 #include "hal/clock.hpp"
 #include "hal/periodic_timer.hpp"
 #include "hal/rt_setup.hpp"
+#include "scenario/summary.hpp"
 #include "scenario/world.hpp"
 #include "sim/irc5_can_channels.hpp"
 
@@ -348,9 +349,9 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   fs::rename(fw_dir / "frames.log", dir / "frames.log", ec);
   write_trace(dir / "trace.csv", trace);
 
+  sum.mode = "realtime";
+  sum.bus = hal::to_string(opt.transport);
   nlohmann::ordered_json j = summary_json(sum, s);
-  j["mode"] = "realtime";
-  j["bus"] = hal::to_string(opt.transport);
   j["buses"] = {opt.buses[0], opt.buses[1], opt.buses[2]};
   j["world"] = {{"late_wakeups", timer.stats().late_wakeups},
                 {"catch_up_ticks", timer.stats().catch_up_ticks},
