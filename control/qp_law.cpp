@@ -9,6 +9,11 @@ namespace tcss::control {
 
 namespace {
 
+// The state of a step is the set point of the last one when they agree this closely (the
+// firmware passes the set points through unchanged; the margin is for rounding only).
+constexpr double kSamePointRad = 1e-9;
+constexpr double kSamePointRadps = 1e-9;
+
 bool limits_ok(const KinematicLimits& l) noexcept {
   return std::isfinite(l.q_min_rad) && std::isfinite(l.q_max_rad) && l.q_min_rad < l.q_max_rad &&
          std::isfinite(l.qd_min_radps) && std::isfinite(l.qd_max_radps) && l.qd_min_radps <= 0.0 &&
@@ -148,6 +153,10 @@ bool QpLaw::configure(const QpLawConfig& cfg) noexcept {
 
 void QpLaw::reset() noexcept {
   solver_.reset_warm_start();
+  have_prediction_ = false;
+  for (auto& e : model_error_)
+    e.setZero();
+  model_error_rel_.setZero();
   for (auto& u : unilateral_)
     u.reset();
 }
@@ -267,9 +276,10 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
       double rhs = 0.0;
       if (second) {
         const double xdd = ret ? arm.xdd_ret[i] : arm.xdd_ref[i];
-        rhs = xdd + cfg_.K_D[i] * (xd - xd_k[i]) + cfg_.K_P[i] * e - arm.Jdot_qd[i];
+        rhs = xdd + cfg_.K_D[i] * (xd - xd_k[i]) + cfg_.K_P[i] * e - arm.Jdot_qd[i] -
+              model_error_[static_cast<std::size_t>(a)][i] / dt_s;
       } else {
-        rhs = xd + cfg_.K[i] * e;
+        rhs = xd + cfg_.K[i] * e - model_error_[static_cast<std::size_t>(a)][i];
       }
       if (relax >= 2 || (relax == 1 && arm.hard[k] == 0)) {
         // Retry after infeasibility: the row becomes a heavily weighted cost term.
@@ -323,9 +333,9 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
     qd_k << in.arm[0].qd_k, in.arm[1].qd_k;
     const Vec6 ed = -(in.rel.J_rel * qd_k);
     for (int r = 0; r < 6; ++r) {
-      const double rhs = second
-                             ? cfg_.K_D_rel[r] * ed[r] + cfg_.K_P_rel[r] * e[r] - in.rel.Jdot_qd[r]
-                             : cfg_.K_rel[r] * e[r];
+      const double rhs = second ? cfg_.K_D_rel[r] * ed[r] + cfg_.K_P_rel[r] * e[r] -
+                                      in.rel.Jdot_qd[r] - model_error_rel_[r] / dt_s
+                                : cfg_.K_rel[r] * e[r] - model_error_rel_[r];
       if (relax >= 2) {
         const Eigen::Matrix<double, 1, kQpVars> row = in.rel.J_rel.row(r);
         problem_.Q.noalias() += cfg_.hard_row_weight * row.transpose() * row;
@@ -380,6 +390,7 @@ void QpLaw::step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept {
                       in.rel.J_rel.allFinite() && in.rel.Jdot_qd.allFinite() &&
                       in.rel.T_rel.matrix().allFinite() && in.rel.T_rel_ref.matrix().allFinite();
   if (!finite) {
+    have_prediction_ = false;
     if (valid_dt) brake(in, dt_s, out);
     return;
   }
@@ -390,10 +401,12 @@ void QpLaw::step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept {
   }
 
   const bool second = cfg_.order == QpOrder::kSecondOrder;
+  measure_model_error(in);
   const JointBoundStatus worst = build(in, dt_s, 0, out);
   out.bounds_status = worst;
   if (worst == JointBoundStatus::kInvalidLimits) {
     brake(in, dt_s, out);
+    predict_rates(in, dt_s, out);
     return;
   }
   out.status = solver_.solve(problem_, result_, true);
@@ -413,6 +426,7 @@ void QpLaw::step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept {
   out.active_bounds = result_.active_rows;
   if (out.status != QpStatus::kOptimal) {
     brake(in, dt_s, out);
+    predict_rates(in, dt_s, out);
     return;
   }
   for (int a = 0; a < kArms; ++a) {
@@ -429,6 +443,71 @@ void QpLaw::step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept {
       out.q_ref[ai] = arm.q_k + dt_s * x;
     }
   }
+  predict_rates(in, dt_s, out);
+}
+
+void QpLaw::measure_model_error(const QpLawInput& in) noexcept {
+  // The rows are linear models of one step: J_k q̇_{k+1} for the task rate at k+1 (first
+  // order, which neglects J̇, section 6.4.4) or J_k q̇_k + Δt (J_k q̈_{k+1} + J̇q̇_k) (second
+  // order, which neglects the terms of order Δt² in q̇ q̈). When the state of this step is the
+  // set point of the last one, the rate it really has, J q̇ at q_k, minus the prediction is
+  // the model error of the last step; the rows take it off their right-hand side, as it
+  // changes little from one step to the next.
+  bool same = have_prediction_ && in.rel.active == predicted_dual_;
+  for (int a = 0; a < kArms && same; ++a) {
+    const auto ai = static_cast<std::size_t>(a);
+    same = (in.arm[ai].q_k - last_q_ref_[ai]).cwiseAbs().maxCoeff() <= kSamePointRad &&
+           (in.arm[ai].qd_k - last_qd_ref_[ai]).cwiseAbs().maxCoeff() <= kSamePointRadps;
+  }
+  if (!same) {
+    for (auto& e : model_error_)
+      e.setZero();
+    model_error_rel_.setZero();
+    return;
+  }
+  for (int a = 0; a < kArms; ++a) {
+    const auto ai = static_cast<std::size_t>(a);
+    model_error_[ai].noalias() = in.arm[ai].J * in.arm[ai].qd_k;
+    model_error_[ai] -= predicted_xd_[ai];
+  }
+  if (in.rel.active) {
+    Eigen::Matrix<double, kQpVars, 1> qd;
+    qd << in.arm[0].qd_k, in.arm[1].qd_k;
+    model_error_rel_.noalias() = in.rel.J_rel * qd;
+    model_error_rel_ -= predicted_rel_;
+  } else {
+    model_error_rel_.setZero();
+  }
+}
+
+void QpLaw::predict_rates(const QpLawInput& in, double dt_s, const QpLawOutput& out) noexcept {
+  const bool second = cfg_.order == QpOrder::kSecondOrder;
+  for (int a = 0; a < kArms; ++a) {
+    const auto ai = static_cast<std::size_t>(a);
+    const QpArmInput& arm = in.arm[ai];
+    if (second) {
+      predicted_xd_[ai].noalias() = arm.J * (arm.qd_k + dt_s * out.qdd_ref[ai]);
+      predicted_xd_[ai] += dt_s * arm.Jdot_qd;
+    } else {
+      predicted_xd_[ai].noalias() = arm.J * out.qd_ref[ai];
+    }
+    last_q_ref_[ai] = out.q_ref[ai];
+    last_qd_ref_[ai] = out.qd_ref[ai];
+  }
+  if (in.rel.active) {
+    Eigen::Matrix<double, kQpVars, 1> v;
+    if (second) {
+      v << in.arm[0].qd_k + dt_s * out.qdd_ref[0], in.arm[1].qd_k + dt_s * out.qdd_ref[1];
+      predicted_rel_.noalias() = in.rel.J_rel * v;
+      predicted_rel_ += dt_s * in.rel.Jdot_qd;
+    } else {
+      v << out.qd_ref[0], out.qd_ref[1];
+      predicted_rel_.noalias() = in.rel.J_rel * v;
+    }
+  }
+  predicted_dual_ = in.rel.active;
+  have_prediction_ = out.q_ref[0].allFinite() && out.q_ref[1].allFinite() &&
+                     out.qd_ref[0].allFinite() && out.qd_ref[1].allFinite();
 }
 
 }  // namespace tcss::control

@@ -224,6 +224,8 @@ class QpLaw {
                                        QpLawOutput& out) noexcept;
   void add_ineq_row(const Eigen::Ref<const JointRow>& row, int arm, double rhs) noexcept;
   void brake(const QpLawInput& in, double dt_s, QpLawOutput& out) const noexcept;
+  void measure_model_error(const QpLawInput& in) noexcept;
+  void predict_rates(const QpLawInput& in, double dt_s, const QpLawOutput& out) noexcept;
 
   QpLawConfig cfg_{};
   LawQpSolver solver_{};
@@ -238,6 +240,17 @@ class QpLaw {
   int n_eq_ = 0;
   int n_ineq_ = 0;
   bool last_dual_ = false;
+  // Step-model correction (see the file comment): the task and relative rates the linear row
+  // model of the last step predicted for its set points, the set points themselves, and the
+  // model error measured from them at the current step.
+  bool have_prediction_ = false;
+  bool predicted_dual_ = false;
+  std::array<TaskVec, kArms> predicted_xd_{TaskVec::Zero(), TaskVec::Zero()};
+  Vec6 predicted_rel_ = Vec6::Zero();
+  std::array<JointVec, kArms> last_q_ref_{JointVec::Zero(), JointVec::Zero()};
+  std::array<JointVec, kArms> last_qd_ref_{JointVec::Zero(), JointVec::Zero()};
+  std::array<TaskVec, kArms> model_error_{TaskVec::Zero(), TaskVec::Zero()};
+  Vec6 model_error_rel_ = Vec6::Zero();
 };
 
 }  // namespace tcss::control

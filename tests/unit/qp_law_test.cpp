@@ -6,6 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <string>
@@ -177,6 +181,13 @@ struct RunStats {
   int softened = 0;
   int hard_relaxed = 0;
   int steps = 0;
+  /// Steps per relaxation level (0, 1, 2) and the growth of the hard-coordinate error the
+  /// steps of each level caused (sum of positive increments of max_i |e_i| over one step).
+  std::array<int, 3> level_steps{};
+  std::array<double, 3> level_growth{};
+  double worst_growth = 0.0;
+  int worst_growth_step = -1;
+  int worst_growth_level = -1;
   double closest_limit = 1e9;
   double max_evasion = 0.0;  ///< how far the TCPs moved from the start (the run did something)
 };
@@ -184,6 +195,15 @@ struct RunStats {
 // Closed loop with a perfect axes computer (q_{k+1} = q_ref): the controller holds its pose,
 // danger relaxes coordinates, evasive velocities push the arms around (often beyond the
 // velocity limits and toward joint limits).
+void print_levels(const RunStats& st) {
+  std::printf(
+      "  steps per relaxation 0/1/2: %d/%d/%d, error growth per level %.2e/%.2e/%.2e, "
+      "largest one-step growth %.2e at step %d (relaxation %d)\n",
+      st.level_steps[0], st.level_steps[1], st.level_steps[2], st.level_growth[0],
+      st.level_growth[1], st.level_growth[2], st.worst_growth, st.worst_growth_step,
+      st.worst_growth_level);
+}
+
 RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char* type_l,
                      const char* type_r, bool dual, int steps, std::uint64_t seed,
                      const ArmJointLimits& lim_l, const ArmJointLimits& lim_r,
@@ -210,6 +230,8 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
   EXPECT_EQ(parse_const_type(type_r, sel_r).error, ConstTypeError::kOk);
   std::array<JointVec, kArms> ev{JointVec::Zero(), JointVec::Zero()};
   int level = 0;
+  double prev_error = 0.0;
+  int prev_level = 0;
   for (int k = 0; k < steps; ++k) {
     if (k % 100 == 0) {
       // a new push: random, or (one time in three) joint 0 driven hard toward its upper limit
@@ -225,6 +247,7 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
     }
     // The controller re-plans around the pose it finds after every push (as after the return
     // trajectories of chapter 5), except for the hard coordinates, whose reference never moves.
+    double step_error = 0.0;
     for (int a = 0; a < kArms; ++a) {
       const SelectionVectors& sel = a == 0 ? sel_l : sel_r;
       for (int i = 0; i < kTaskDim; ++i) {
@@ -249,7 +272,7 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
                            : i < 6
                                ? std::abs(orientation_error(in.arm[a].R_ref, in.arm[a].R_k)[i - 3])
                                : std::abs(wrap_angle(in.arm[a].x_ref[i] - in.arm[a].x_k[i]));
-          if (!dual || a == 0) st.max_hard_error = std::max(st.max_hard_error, e);
+          if (!dual || a == 0) step_error = std::max(step_error, e);
         }
       }
       in.arm[a].qd_ev = ev[a];
@@ -257,13 +280,65 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
     }
     if (dual) {
       in.rel.T_rel_ref = T_rel0;
+      step_error = std::max(
+          {step_error, (in.rel.T_rel.translation() - T_rel0.translation()).norm(),
+           orientation_error(T_rel0.linear(), in.rel.T_rel.linear()).norm()});
       st.max_rel_pos_error = std::max(st.max_rel_pos_error,
                                       (in.rel.T_rel.translation() - T_rel0.translation()).norm());
       st.max_rel_rot_error = std::max(
           st.max_rel_rot_error, orientation_error(T_rel0.linear(), in.rel.T_rel.linear()).norm());
     }
+    st.max_hard_error = std::max(st.max_hard_error, step_error);
+    if (k > 0) {
+      const double growth = step_error - prev_error;
+      if (growth > 0.0) st.level_growth[static_cast<std::size_t>(prev_level)] += growth;
+      if (growth > st.worst_growth) {
+        st.worst_growth = growth;
+        st.worst_growth_step = k - 1;
+        st.worst_growth_level = prev_level;
+      }
+    }
+    prev_error = step_error;
     QpLawOutput out;
     law.step(in, kDt, out);
+    prev_level = std::clamp(out.relaxation, 0, 2);
+    if (std::getenv("QP_TRACE") != nullptr && k >= std::atoi(std::getenv("QP_TRACE")) - 30 &&
+        k <= std::atoi(std::getenv("QP_TRACE")) + 30) {
+      double res = 0.0;
+      for (int r = 0; r < law.problem().A.rows(); ++r)
+        res = std::max(res, std::abs(law.problem().A.row(r).dot(law.result().x) -
+                                     law.problem().b(r)));
+      std::printf("k %d lvl %d relax %d st %d neq %d res %.1e err %.3e", k, level, out.relaxation,
+                  static_cast<int>(out.status), out.n_eq, res, step_error);
+      {
+        const JointVec x0 = law.result().x.head<kJoints>();
+        const double w_pred = in.arm[0].J.row(3).dot(qd[0]) +
+                              kDt * (in.arm[0].J.row(3).dot(x0) + in.arm[0].Jdot_qd[3]);
+        ArmKinematics kin;
+        (void)compute_arm_kinematics(model.arms[0], out.q_ref[0], out.qd_ref[0], kin);
+        std::printf(" w_pred %.4e w_next %.4e Jq %.3e", w_pred, kin.J_task.row(3).dot(out.qd_ref[0]),
+                    in.arm[0].J.row(3).dot(x0) );
+      }
+      for (int a = 0; a < kArms; ++a) {
+        const Vec3 er = orientation_error(in.arm[a].R_ref, in.arm[a].R_k);
+        const TaskVec xd = in.arm[a].J * qd[a];
+        std::printf(" | a%d e %.2e %.2e ed %.2e %.2e", a, er[0], er[1], -xd[3], -xd[4]);
+        for (int j = 0; j < kJoints; ++j) {
+          const auto& l = (a == 0 ? lim_l : lim_r)[static_cast<std::size_t>(j)];
+          const double d = std::min(q[a](j) - l.q_min_rad, l.q_max_rad - q[a](j));
+          if (d < 0.05) std::printf(" j%d d%.3f v%.2f", j, d, qd[a](j));
+        }
+      }
+      std::printf("\n");
+      if (k == std::atoi(std::getenv("QP_TRACE"))) {
+        const auto& pr = law.problem();
+        for (int v = 7; v < 14; ++v)
+          std::printf("  v%d q %.3f qd %.3f lb %.3f ub %.3f x %.3f Jx %.3f Jy %.3f Jz %.3f\n", v,
+                      q[1](v - 7), qd[1](v - 7), pr.lb(v), pr.ub(v), law.result().x(v),
+                      in.arm[1].J(3, v - 7), in.arm[1].J(4, v - 7), in.arm[1].J(5, v - 7));
+      }
+    }
+    ++st.level_steps[static_cast<std::size_t>(prev_level)];
     st.fallbacks += out.fallback ? 1 : 0;
     st.softened += out.relaxation > 0 ? 1 : 0;
     st.hard_relaxed += out.relaxation > 1 ? 1 : 0;
@@ -305,6 +380,7 @@ TEST_F(QpLawTest, LongRandomSingleArmRunsKeepLimitsAndHardCoordinates) {
         "relaxed %d (hard rows %d), fallbacks %d\n",
         to_string(order), st.max_hard_error, st.closest_limit, st.max_evasion, st.softened,
         st.hard_relaxed, st.fallbacks);
+    print_levels(st);
     EXPECT_EQ(st.steps, 10'000);
     // The first-order single-arm law is not held to it: with joints pinned at their limits it
     // drifts (docs/qp-law.md, "Limitations"); the run still checks its joint limits.
@@ -333,6 +409,7 @@ TEST_F(QpLawTest, DualArmSkillHoldsTheRelativePose) {
         "relaxed %d (hard rows %d), fallbacks %d\n",
         to_string(order), st.max_rel_pos_error, st.max_rel_rot_error, st.max_hard_error,
         st.max_evasion, st.softened, st.hard_relaxed, st.fallbacks);
+    print_levels(st);
     const double tol = first ? kHardTolFirst : 1e-3;
     EXPECT_LT(st.max_rel_pos_error, tol) << to_string(order);
     EXPECT_LT(st.max_rel_rot_error, tol) << to_string(order);
