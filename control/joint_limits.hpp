@@ -28,6 +28,11 @@ struct KinematicLimits {
   double qd_max_radps = 0.0;
   double qdd_min_radps2 = 0.0;
   double qdd_max_radps2 = 0.0;
+  /// Share (0, 1] of the deceleration the braking bound of Fig. 6.1 plans with. Below 1 a joint
+  /// heading for a limit starts braking earlier and more gently, and keeps the rest of its
+  /// acceleration for other rows (the viability margin of docs/qp-law.md). The full-deceleration
+  /// bound always holds as well, so the feasible region stays invariant.
+  double braking_share = 1.0;
 };
 
 /// Interval for q̇_{k+1}.

@@ -124,6 +124,8 @@ const char* QpLawConfig::validate() const noexcept {
   if (!std::isfinite(soft_row_weight) || !(soft_row_weight > 0.0) ||
       !std::isfinite(hard_row_weight) || !(hard_row_weight > 0.0))
     return "soft_row_weight and hard_row_weight must be positive";
+  if (!std::isfinite(braking_share) || !(braking_share > 0.0) || braking_share > 1.0)
+    return "braking_share must be in (0, 1]";
   if (n_unilateral < 0 || n_unilateral > kMaxUnilateralLimits) return "at most 4 unilateral limits";
   for (int u = 0; u < n_unilateral; ++u) {
     if (!unilateral[static_cast<std::size_t>(u)].valid())
@@ -141,6 +143,10 @@ const char* QpLawConfig::validate() const noexcept {
 bool QpLaw::configure(const QpLawConfig& cfg) noexcept {
   if (cfg.validate()[0] != '\0') return false;
   cfg_ = cfg;
+  for (auto& arm : cfg_.joint_limits) {
+    for (auto& l : arm)
+      l.braking_share = cfg_.braking_share;
+  }
   for (int u = 0; u < kMaxUnilateralLimits; ++u) {
     if (u < cfg_.n_unilateral)
       (void)unilateral_[static_cast<std::size_t>(u)].configure(
@@ -465,16 +471,21 @@ void QpLaw::measure_model_error(const QpLawInput& in) noexcept {
     model_error_rel_.setZero();
     return;
   }
+  // In first order q̇_{k+1} is held over the step while J changes, so the rate of the step's
+  // displacement is the mean of J q̇_{k+1} over the step: half the end-point error.
+  const double share = cfg_.order == QpOrder::kSecondOrder ? 1.0 : 0.5;
   for (int a = 0; a < kArms; ++a) {
     const auto ai = static_cast<std::size_t>(a);
     model_error_[ai].noalias() = in.arm[ai].J * in.arm[ai].qd_k;
     model_error_[ai] -= predicted_xd_[ai];
+    model_error_[ai] *= share;
   }
   if (in.rel.active) {
     Eigen::Matrix<double, kQpVars, 1> qd;
     qd << in.arm[0].qd_k, in.arm[1].qd_k;
     model_error_rel_.noalias() = in.rel.J_rel * qd;
     model_error_rel_ -= predicted_rel_;
+    model_error_rel_ *= share;
   } else {
     model_error_rel_.setZero();
   }

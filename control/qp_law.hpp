@@ -90,6 +90,9 @@ struct QpLawConfig {
   double follower_weight = 1e-3;  ///< first-order dual-arm skill, see the file comment
   double soft_row_weight = 1e4;   ///< weight of non-hard rows in the relaxed retries
   double hard_row_weight = 1e7;   ///< weight of hard / relative / unilateral rows in retry 2
+  /// Share of the joint deceleration the braking bounds plan with (KinematicLimits::
+  /// braking_share, set on every joint by configure()): the rest stays free for the hard rows.
+  double braking_share = 0.5;
   std::array<UnilateralLimitConfig, kMaxUnilateralLimits> unilateral{};
   int n_unilateral = 0;
   QpSettings solver{};

@@ -209,6 +209,7 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
                      const ArmJointLimits& lim_l, const ArmJointLimits& lim_r,
                      double evasion = kEvasion, double push = kPush) {
   RunStats st;
+  if (std::getenv("QP_SEED") != nullptr) seed += std::strtoull(std::getenv("QP_SEED"), nullptr, 10);
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   QpLaw law;
@@ -302,6 +303,7 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
     QpLawOutput out;
     law.step(in, kDt, out);
     prev_level = std::clamp(out.relaxation, 0, 2);
+    if (std::getenv("QP_R2") != nullptr && out.relaxation == 2) std::printf("R2 %d\n", k);
     if (std::getenv("QP_TRACE") != nullptr && k >= std::atoi(std::getenv("QP_TRACE")) - 30 &&
         k <= std::atoi(std::getenv("QP_TRACE")) + 30) {
       double res = 0.0;
