@@ -22,7 +22,7 @@ bool limits_valid(const KinematicLimits& l, double q_rad, double qd_radps, doubl
          std::isfinite(l.qd_min_radps) && std::isfinite(l.qd_max_radps) &&
          std::isfinite(l.qdd_min_radps2) && std::isfinite(l.qdd_max_radps2) &&
          std::isfinite(q_rad) && std::isfinite(qd_radps) && l.braking_share > 0.0 &&
-         l.braking_share <= 1.0;
+         l.braking_share <= 1.0 && l.velocity_share > 0.0 && l.velocity_share <= 1.0;
 }
 
 }  // namespace
@@ -40,15 +40,21 @@ JointBoundStatus next_velocity_bounds(const KinematicLimits& l, double q_rad, do
   // Fig. 6.1: toward q_max the joint brakes with q̈_min, toward q_min with q̈_max.
   hi = std::min(hi, braking_velocity_limit(l.q_max_rad - q_rad, -l.qdd_min_radps2, dt_s));
   lo = std::max(lo, -braking_velocity_limit(q_rad - l.q_min_rad, l.qdd_max_radps2, dt_s));
+  if (l.velocity_share < 1.0) {
+    const double slow_lo = qd_radps + l.braking_share * l.qdd_min_radps2 * dt_s;
+    const double slow_hi = qd_radps + l.braking_share * l.qdd_max_radps2 * dt_s;
+    hi = std::min(hi, std::max(l.velocity_share * l.qd_max_radps, slow_lo));
+    lo = std::max(lo, std::min(l.velocity_share * l.qd_min_radps, slow_hi));
+  }
   if (l.braking_share < 1.0) {
     // The gentler envelope, never tighter than the strongest braking the acceleration allows.
     const double s = l.braking_share;
     hi = std::min(
-        hi, std::max(braking_velocity_limit(l.q_max_rad - q_rad, -s * l.qdd_min_radps2, dt_s),
-                     acc_lo));
+        hi,
+        std::max(braking_velocity_limit(l.q_max_rad - q_rad, -s * l.qdd_min_radps2, dt_s), acc_lo));
     lo = std::max(
-        lo, std::min(-braking_velocity_limit(q_rad - l.q_min_rad, s * l.qdd_max_radps2, dt_s),
-                     acc_hi));
+        lo,
+        std::min(-braking_velocity_limit(q_rad - l.q_min_rad, s * l.qdd_max_radps2, dt_s), acc_hi));
   }
   // From a state reached under these bounds lo ≤ hi holds exactly; rounding at the braking
   // boundary may leave lo above hi by a few ulps, which is not a real conflict.
@@ -81,6 +87,12 @@ JointBoundStatus next_acceleration_bounds(const KinematicLimits& l, double q_rad
       hi, braking_velocity_limit(l.q_max_rad - q_rad - half * qd_radps, -l.qdd_min_radps2, half));
   lo = std::max(
       lo, -braking_velocity_limit(q_rad - l.q_min_rad + half * qd_radps, l.qdd_max_radps2, half));
+  if (l.velocity_share < 1.0) {
+    const double slow_lo = qd_radps + l.braking_share * l.qdd_min_radps2 * dt_s;
+    const double slow_hi = qd_radps + l.braking_share * l.qdd_max_radps2 * dt_s;
+    hi = std::min(hi, std::max(l.velocity_share * l.qd_max_radps, slow_lo));
+    lo = std::max(lo, std::min(l.velocity_share * l.qd_min_radps, slow_hi));
+  }
   if (l.braking_share < 1.0) {
     const double s = l.braking_share;
     hi = std::min(hi, std::max(braking_velocity_limit(l.q_max_rad - q_rad - half * qd_radps,

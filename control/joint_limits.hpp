@@ -33,6 +33,9 @@ struct KinematicLimits {
   /// acceleration for other rows (the viability margin of docs/qp-law.md). The full-deceleration
   /// bound always holds as well, so the feasible region stays invariant.
   double braking_share = 1.0;
+  /// Share (0, 1] of the velocity limits the bounds allow. A joint faster than that slows down
+  /// with braking_share of its deceleration; the velocity limits themselves always hold.
+  double velocity_share = 1.0;
 };
 
 /// Interval for q̇_{k+1}.

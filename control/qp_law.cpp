@@ -126,6 +126,8 @@ const char* QpLawConfig::validate() const noexcept {
     return "soft_row_weight and hard_row_weight must be positive";
   if (!std::isfinite(braking_share) || !(braking_share > 0.0) || braking_share > 1.0)
     return "braking_share must be in (0, 1]";
+  if (!std::isfinite(velocity_share) || !(velocity_share > 0.0) || velocity_share > 1.0)
+    return "velocity_share must be in (0, 1]";
   if (n_unilateral < 0 || n_unilateral > kMaxUnilateralLimits) return "at most 4 unilateral limits";
   for (int u = 0; u < n_unilateral; ++u) {
     if (!unilateral[static_cast<std::size_t>(u)].valid())
@@ -144,8 +146,10 @@ bool QpLaw::configure(const QpLawConfig& cfg) noexcept {
   if (cfg.validate()[0] != '\0') return false;
   cfg_ = cfg;
   for (auto& arm : cfg_.joint_limits) {
-    for (auto& l : arm)
+    for (auto& l : arm) {
       l.braking_share = cfg_.braking_share;
+      l.velocity_share = cfg_.velocity_share;
+    }
   }
   for (int u = 0; u < kMaxUnilateralLimits; ++u) {
     if (u < cfg_.n_unilateral)

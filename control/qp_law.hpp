@@ -33,6 +33,21 @@
 // limits. Bounds: the joint limits of section 6.2.1 (next_velocity_bounds /
 // next_acceleration_bounds).
 //
+// Step-model correction (a tcss addition): each row is a linear model of one step, which leaves
+// out the terms of order Δt² in q̇ q̈ (second order) or J̇ (first order, section 6.4.4). When
+// the state of a step is the set point of the last one, the law measures the rate the arm has,
+// J q̇_k, minus the rate the rows predicted for that set point, and takes this model error off
+// the right-hand side of every task and relative-pose row (divided by Δt in second order; half of
+// it in first order, where the held q̇_{k+1} moves along a changing J and the step's
+// displacement follows the mean rate). The CLIK feedback alone would leave a steady error of
+// (model error)/K_P.
+//
+// Viability margin (a tcss addition): the joint bounds plan braking with `braking_share` of the
+// deceleration and allow `velocity_share` of the velocity limits (KinematicLimits). A joint
+// braking before its limit then leaves acceleration for the hard rows, and the self-motion stays
+// slow enough that J̇q̇ can be compensated within the acceleration limits, so the hard rows do not
+// need relaxation 2 (docs/qp-law.md).
+//
 // When the QP has no optimal solution (infeasible, iteration limit) the law solves it again,
 // relaxation 1: only the hard rows (s_hard), the relative pose and the unilateral limits as
 // equalities, the other enforced rows as cost terms of weight `soft_row_weight`; relaxation 2:
@@ -93,6 +108,9 @@ struct QpLawConfig {
   /// Share of the joint deceleration the braking bounds plan with (KinematicLimits::
   /// braking_share, set on every joint by configure()): the rest stays free for the hard rows.
   double braking_share = 0.5;
+  /// Share of the joint velocity limits the law uses (KinematicLimits::velocity_share): fast
+  /// self-motion makes J̇q̇ larger than the acceleration limits can compensate in the hard rows.
+  double velocity_share = 0.5;
   std::array<UnilateralLimitConfig, kMaxUnilateralLimits> unilateral{};
   int n_unilateral = 0;
   QpSettings solver{};

@@ -184,5 +184,69 @@ TEST(KinematicLimits, SecondOrderRandomRunsNeverLeaveTheLimits) {
   EXPECT_LT(closest_rad, 1e-3) << "seed " << seed;
 }
 
+TEST(KinematicLimits, SharesKeepTheRegionInvariantAndTheSpeedCapped) {
+  // GIVEN asymmetric limits planned with half the deceleration and half the velocity (the QP
+  // law's viability margin) and joints pushed toward their limits, in both integrations
+  for (const bool second : {false, true}) {
+    const std::uint64_t seed = second ? 9311 : 9310;
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> uni(-1.0, 1.0);
+    std::array<KinematicLimits, 7> lim = random_asymmetric_limits(rng);
+    for (auto& l : lim) {
+      l.braking_share = 0.5;
+      l.velocity_share = 0.5;
+    }
+    Eigen::Matrix<double, 7, 1> q = Eigen::Matrix<double, 7, 1>::Zero();
+    Eigen::Matrix<double, 7, 1> qd = Eigen::Matrix<double, 7, 1>::Zero();
+    Eigen::Matrix<double, 7, 1> lb;
+    Eigen::Matrix<double, 7, 1> ub;
+    Eigen::Matrix<double, 7, 1> target = Eigen::Matrix<double, 7, 1>::Zero();
+    double closest_rad = 1e9;
+    for (int k = 0; k < 100000; ++k) {
+      if (k % 500 == 0) {
+        for (int j = 0; j < 7; ++j)
+          target(j) = 20.0 * uni(rng);
+      }
+      // WHEN the command is the target clamped to the bounds
+      const JointBoundStatus st = second ? next_acceleration_bounds(lim, q, qd, kDt, lb, ub)
+                                         : next_velocity_bounds(lim, q, qd, kDt, lb, ub);
+      ASSERT_EQ(st, JointBoundStatus::kOk) << "seed " << seed << " step " << k;
+      Eigen::Matrix<double, 7, 1> qd_next;
+      if (second) {
+        qd_next = qd + target.cwiseMax(lb).cwiseMin(ub) * kDt;
+        q += 0.5 * kDt * (qd + qd_next);
+      } else {
+        qd_next = target.cwiseMax(lb).cwiseMin(ub);
+        q += qd_next * kDt;
+      }
+      // THEN every limit holds and the speed stays within the shared velocity limits
+      for (int j = 0; j < 7; ++j) {
+        const auto& l = lim[static_cast<std::size_t>(j)];
+        const double acc = (qd_next(j) - qd(j)) / kDt;
+        ASSERT_GE(acc, l.qdd_min_radps2 - 1e-9) << "seed " << seed << " step " << k;
+        ASSERT_LE(acc, l.qdd_max_radps2 + 1e-9) << "seed " << seed << " step " << k;
+        ASSERT_GE(qd_next(j), 0.5 * l.qd_min_radps - 1e-12) << "seed " << seed << " step " << k;
+        ASSERT_LE(qd_next(j), 0.5 * l.qd_max_radps + 1e-12) << "seed " << seed << " step " << k;
+        ASSERT_GE(q(j), l.q_min_rad - 1e-12) << "seed " << seed << " step " << k;
+        ASSERT_LE(q(j), l.q_max_rad + 1e-12) << "seed " << seed << " step " << k;
+        closest_rad = std::min({closest_rad, q(j) - l.q_min_rad, l.q_max_rad - q(j)});
+      }
+      qd = qd_next;
+    }
+    // AND the joints still reach their limits
+    EXPECT_LT(closest_rad, 1e-3) << "seed " << seed;
+  }
+  // AND a joint faster than the shared limit slows down with the shared deceleration only
+  KinematicLimits l = limits();
+  l.braking_share = 0.5;
+  l.velocity_share = 0.5;
+  VelocityBounds b;
+  ASSERT_EQ(next_velocity_bounds(l, 0.0, 1.2, kDt, b), JointBoundStatus::kOk);
+  EXPECT_NEAR(b.hi_radps, 1.2 + 0.5 * l.qdd_min_radps2 * kDt, 1e-12);
+  // AND the shares must lie in (0, 1]
+  l.velocity_share = 0.0;
+  EXPECT_EQ(next_velocity_bounds(l, 0.0, 0.0, kDt, b), JointBoundStatus::kInvalidLimits);
+}
+
 }  // namespace
 }  // namespace tcss::control

@@ -8,8 +8,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <random>
 #include <string>
@@ -30,11 +30,14 @@ constexpr double kPush = 1.0;
 // The first-order law (6.4)/(6.10) neglects J̇ (section 6.4.4); it is run with half the push.
 constexpr double kEvasionFirst = 0.1;
 constexpr double kPushFirst = 0.2;
-// Largest deviation of a hard coordinate allowed over a run (rad): the rows hold to 1e-9 per
-// step; what remains is the linearisation over a step and the steps where the joint limits
-// forced the least-squares relaxation.
-constexpr double kHardTol = 5e-3;
-constexpr double kHardTolFirst = 5e-3;
+// Largest deviation of a hard coordinate (rad) and of the relative pose (m, rad) allowed over a
+// run. The rows hold to 1e-9 per step; they take off the model error of the last step, and the
+// law's braking and velocity shares keep the self-motion viable, so no step needs the
+// least-squares relaxation of the hard rows. Measured: at most 1.2e-4 over the seeds below.
+constexpr double kHardTol = 5e-4;
+// Seeds of the closed-loop runs (each a 40 s run per order).
+constexpr std::array<std::uint64_t, 3> kSeeds = {99, 100, 101};
+constexpr std::array<std::uint64_t, 3> kDualSeeds = {7, 8, 9};
 
 /// A pose in front of the robot: elbows out, the TCPs ahead of the body.
 std::array<JointVec, kArms> front_pose() {
@@ -181,8 +184,9 @@ struct RunStats {
   int softened = 0;
   int hard_relaxed = 0;
   int steps = 0;
-  /// Steps per relaxation level (0, 1, 2) and the growth of the hard-coordinate error the
-  /// steps of each level caused (sum of positive increments of max_i |e_i| over one step).
+  /// Steps per relaxation level (0, 1, 2) and the growth of the error the steps of each level
+  /// caused (sum of positive increments over one step of the largest hard-coordinate or
+  /// relative-pose error).
   std::array<int, 3> level_steps{};
   std::array<double, 3> level_growth{};
   double worst_growth = 0.0;
@@ -209,7 +213,6 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
                      const ArmJointLimits& lim_l, const ArmJointLimits& lim_r,
                      double evasion = kEvasion, double push = kPush) {
   RunStats st;
-  if (std::getenv("QP_SEED") != nullptr) seed += std::strtoull(std::getenv("QP_SEED"), nullptr, 10);
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   QpLaw law;
@@ -273,7 +276,10 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
                            : i < 6
                                ? std::abs(orientation_error(in.arm[a].R_ref, in.arm[a].R_k)[i - 3])
                                : std::abs(wrap_angle(in.arm[a].x_ref[i] - in.arm[a].x_k[i]));
-          if (!dual || a == 0) step_error = std::max(step_error, e);
+          if (!dual || a == 0) {
+            step_error = std::max(step_error, e);
+            st.max_hard_error = std::max(st.max_hard_error, e);
+          }
         }
       }
       in.arm[a].qd_ev = ev[a];
@@ -281,15 +287,13 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
     }
     if (dual) {
       in.rel.T_rel_ref = T_rel0;
-      step_error = std::max(
-          {step_error, (in.rel.T_rel.translation() - T_rel0.translation()).norm(),
-           orientation_error(T_rel0.linear(), in.rel.T_rel.linear()).norm()});
+      step_error = std::max({step_error, (in.rel.T_rel.translation() - T_rel0.translation()).norm(),
+                             orientation_error(T_rel0.linear(), in.rel.T_rel.linear()).norm()});
       st.max_rel_pos_error = std::max(st.max_rel_pos_error,
                                       (in.rel.T_rel.translation() - T_rel0.translation()).norm());
       st.max_rel_rot_error = std::max(
           st.max_rel_rot_error, orientation_error(T_rel0.linear(), in.rel.T_rel.linear()).norm());
     }
-    st.max_hard_error = std::max(st.max_hard_error, step_error);
     if (k > 0) {
       const double growth = step_error - prev_error;
       if (growth > 0.0) st.level_growth[static_cast<std::size_t>(prev_level)] += growth;
@@ -303,43 +307,6 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
     QpLawOutput out;
     law.step(in, kDt, out);
     prev_level = std::clamp(out.relaxation, 0, 2);
-    if (std::getenv("QP_R2") != nullptr && out.relaxation == 2) std::printf("R2 %d\n", k);
-    if (std::getenv("QP_TRACE") != nullptr && k >= std::atoi(std::getenv("QP_TRACE")) - 30 &&
-        k <= std::atoi(std::getenv("QP_TRACE")) + 30) {
-      double res = 0.0;
-      for (int r = 0; r < law.problem().A.rows(); ++r)
-        res = std::max(res, std::abs(law.problem().A.row(r).dot(law.result().x) -
-                                     law.problem().b(r)));
-      std::printf("k %d lvl %d relax %d st %d neq %d res %.1e err %.3e", k, level, out.relaxation,
-                  static_cast<int>(out.status), out.n_eq, res, step_error);
-      {
-        const JointVec x0 = law.result().x.head<kJoints>();
-        const double w_pred = in.arm[0].J.row(3).dot(qd[0]) +
-                              kDt * (in.arm[0].J.row(3).dot(x0) + in.arm[0].Jdot_qd[3]);
-        ArmKinematics kin;
-        (void)compute_arm_kinematics(model.arms[0], out.q_ref[0], out.qd_ref[0], kin);
-        std::printf(" w_pred %.4e w_next %.4e Jq %.3e", w_pred, kin.J_task.row(3).dot(out.qd_ref[0]),
-                    in.arm[0].J.row(3).dot(x0) );
-      }
-      for (int a = 0; a < kArms; ++a) {
-        const Vec3 er = orientation_error(in.arm[a].R_ref, in.arm[a].R_k);
-        const TaskVec xd = in.arm[a].J * qd[a];
-        std::printf(" | a%d e %.2e %.2e ed %.2e %.2e", a, er[0], er[1], -xd[3], -xd[4]);
-        for (int j = 0; j < kJoints; ++j) {
-          const auto& l = (a == 0 ? lim_l : lim_r)[static_cast<std::size_t>(j)];
-          const double d = std::min(q[a](j) - l.q_min_rad, l.q_max_rad - q[a](j));
-          if (d < 0.05) std::printf(" j%d d%.3f v%.2f", j, d, qd[a](j));
-        }
-      }
-      std::printf("\n");
-      if (k == std::atoi(std::getenv("QP_TRACE"))) {
-        const auto& pr = law.problem();
-        for (int v = 7; v < 14; ++v)
-          std::printf("  v%d q %.3f qd %.3f lb %.3f ub %.3f x %.3f Jx %.3f Jy %.3f Jz %.3f\n", v,
-                      q[1](v - 7), qd[1](v - 7), pr.lb(v), pr.ub(v), law.result().x(v),
-                      in.arm[1].J(3, v - 7), in.arm[1].J(4, v - 7), in.arm[1].J(5, v - 7));
-      }
-    }
     ++st.level_steps[static_cast<std::size_t>(prev_level)];
     st.fallbacks += out.fallback ? 1 : 0;
     st.softened += out.relaxation > 0 ? 1 : 0;
@@ -371,27 +338,27 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
 //      joint against its limit
 TEST_F(QpLawTest, LongRandomSingleArmRunsKeepLimitsAndHardCoordinates) {
   for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
-    cfg_.order = order;
-    const bool first = order == QpOrder::kFirstOrder;
-    const RunStats st = closed_loop(model_, cfg_, "222331", "222331", false, 10'000, 99,
-                                    cfg_.joint_limits[0], cfg_.joint_limits[1],
-                                    first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
-    ASSERT_FALSE(HasFatalFailure());
-    std::printf(
-        "%s order single: hard %.2e, closest limit %.2e rad, evasion %.3f m, "
-        "relaxed %d (hard rows %d), fallbacks %d\n",
-        to_string(order), st.max_hard_error, st.closest_limit, st.max_evasion, st.softened,
-        st.hard_relaxed, st.fallbacks);
-    print_levels(st);
-    EXPECT_EQ(st.steps, 10'000);
-    // The first-order single-arm law is not held to it: with joints pinned at their limits it
-    // drifts (docs/qp-law.md, "Limitations"); the run still checks its joint limits.
-    if (!first) {
-      EXPECT_LT(st.max_hard_error, kHardTol) << to_string(order);
+    for (const std::uint64_t seed : kSeeds) {
+      cfg_.order = order;
+      const bool first = order == QpOrder::kFirstOrder;
+      const RunStats st = closed_loop(model_, cfg_, "222331", "222331", false, 10'000, seed,
+                                      cfg_.joint_limits[0], cfg_.joint_limits[1],
+                                      first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
+      ASSERT_FALSE(HasFatalFailure());
+      std::printf(
+          "%s order single, seed %d: hard %.2e, closest limit %.2e rad, evasion %.3f m, "
+          "relaxed %d (hard rows %d), fallbacks %d\n",
+          to_string(order), static_cast<int>(seed), st.max_hard_error, st.closest_limit,
+          st.max_evasion, st.softened, st.hard_relaxed, st.fallbacks);
+      print_levels(st);
+      EXPECT_EQ(st.steps, 10'000);
+      EXPECT_LT(st.max_hard_error, kHardTol) << to_string(order) << " seed " << seed;
+      EXPECT_LT(st.closest_limit, 0.01) << to_string(order) << " seed " << seed;
+      EXPECT_GT(st.max_evasion, 0.05) << to_string(order) << " seed " << seed;
+      EXPECT_EQ(st.fallbacks, 0) << to_string(order) << " seed " << seed;
+      // AND (almost) no step needed the least-squares relaxation of the hard rows
+      EXPECT_LE(st.level_steps[2], 5) << to_string(order) << " seed " << seed;
     }
-    EXPECT_LT(st.closest_limit, 0.01) << to_string(order);
-    EXPECT_GT(st.max_evasion, 0.05) << to_string(order);
-    EXPECT_EQ(st.fallbacks, 0) << to_string(order);
   }
 }
 
@@ -400,24 +367,27 @@ TEST_F(QpLawTest, LongRandomSingleArmRunsKeepLimitsAndHardCoordinates) {
 // THEN the relative pose of the two TCPs is held, the tray stays level, limits hold
 TEST_F(QpLawTest, DualArmSkillHoldsTheRelativePose) {
   for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
-    cfg_.order = order;
-    const bool first = order == QpOrder::kFirstOrder;
-    const RunStats st = closed_loop(model_, cfg_, "222331", "222331", true, 10'000, 7,
-                                    cfg_.joint_limits[0], cfg_.joint_limits[1],
-                                    first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
-    ASSERT_FALSE(HasFatalFailure());
-    std::printf(
-        "%s order dual: rel %.2e m %.2e rad, hard %.2e, evasion %.3f m, "
-        "relaxed %d (hard rows %d), fallbacks %d\n",
-        to_string(order), st.max_rel_pos_error, st.max_rel_rot_error, st.max_hard_error,
-        st.max_evasion, st.softened, st.hard_relaxed, st.fallbacks);
-    print_levels(st);
-    const double tol = first ? kHardTolFirst : 1e-3;
-    EXPECT_LT(st.max_rel_pos_error, tol) << to_string(order);
-    EXPECT_LT(st.max_rel_rot_error, tol) << to_string(order);
-    EXPECT_LT(st.max_hard_error, tol) << to_string(order);
-    EXPECT_GT(st.max_evasion, 0.05) << to_string(order);
-    EXPECT_EQ(st.fallbacks, 0) << to_string(order);
+    for (const std::uint64_t seed : kDualSeeds) {
+      cfg_.order = order;
+      const bool first = order == QpOrder::kFirstOrder;
+      const RunStats st = closed_loop(model_, cfg_, "222331", "222331", true, 10'000, seed,
+                                      cfg_.joint_limits[0], cfg_.joint_limits[1],
+                                      first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
+      ASSERT_FALSE(HasFatalFailure());
+      std::printf(
+          "%s order dual, seed %d: rel %.2e m %.2e rad, hard %.2e, evasion %.3f m, "
+          "relaxed %d (hard rows %d), fallbacks %d\n",
+          to_string(order), static_cast<int>(seed), st.max_rel_pos_error, st.max_rel_rot_error,
+          st.max_hard_error, st.max_evasion, st.softened, st.hard_relaxed, st.fallbacks);
+      print_levels(st);
+      EXPECT_LT(st.max_rel_pos_error, kHardTol) << to_string(order) << " seed " << seed;
+      EXPECT_LT(st.max_rel_rot_error, kHardTol) << to_string(order) << " seed " << seed;
+      EXPECT_LT(st.max_hard_error, kHardTol) << to_string(order) << " seed " << seed;
+      EXPECT_GT(st.max_evasion, 0.05) << to_string(order) << " seed " << seed;
+      EXPECT_EQ(st.fallbacks, 0) << to_string(order) << " seed " << seed;
+      // AND (almost) no step needed the least-squares relaxation of the hard rows
+      EXPECT_LE(st.level_steps[2], 5) << to_string(order) << " seed " << seed;
+    }
   }
 }
 
