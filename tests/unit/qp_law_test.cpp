@@ -6,6 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <string>
@@ -26,11 +30,14 @@ constexpr double kPush = 1.0;
 // The first-order law (6.4)/(6.10) neglects J̇ (section 6.4.4); it is run with half the push.
 constexpr double kEvasionFirst = 0.1;
 constexpr double kPushFirst = 0.2;
-// Largest deviation of a hard coordinate allowed over a run (rad): the rows hold to 1e-9 per
-// step; what remains is the linearisation over a step and the steps where the joint limits
-// forced the least-squares relaxation.
-constexpr double kHardTol = 5e-3;
-constexpr double kHardTolFirst = 5e-3;
+// Largest deviation of a hard coordinate (rad) and of the relative pose (m, rad) allowed over a
+// run. The rows hold to 1e-9 per step; they take off the model error of the last step, and the
+// law's braking and velocity shares keep the self-motion viable, so no step needs the
+// least-squares relaxation of the hard rows. Measured: at most 1.2e-4 over the seeds below.
+constexpr double kHardTol = 5e-4;
+// Seeds of the closed-loop runs (each a 40 s run per order).
+constexpr std::array<std::uint64_t, 3> kSeeds = {99, 100, 101};
+constexpr std::array<std::uint64_t, 3> kDualSeeds = {7, 8, 9};
 
 /// A pose in front of the robot: elbows out, the TCPs ahead of the body.
 std::array<JointVec, kArms> front_pose() {
@@ -177,6 +184,14 @@ struct RunStats {
   int softened = 0;
   int hard_relaxed = 0;
   int steps = 0;
+  /// Steps per relaxation level (0, 1, 2) and the growth of the error the steps of each level
+  /// caused (sum of positive increments over one step of the largest hard-coordinate or
+  /// relative-pose error).
+  std::array<int, 3> level_steps{};
+  std::array<double, 3> level_growth{};
+  double worst_growth = 0.0;
+  int worst_growth_step = -1;
+  int worst_growth_level = -1;
   double closest_limit = 1e9;
   double max_evasion = 0.0;  ///< how far the TCPs moved from the start (the run did something)
 };
@@ -184,6 +199,15 @@ struct RunStats {
 // Closed loop with a perfect axes computer (q_{k+1} = q_ref): the controller holds its pose,
 // danger relaxes coordinates, evasive velocities push the arms around (often beyond the
 // velocity limits and toward joint limits).
+void print_levels(const RunStats& st) {
+  std::printf(
+      "  steps per relaxation 0/1/2: %d/%d/%d, error growth per level %.2e/%.2e/%.2e, "
+      "largest one-step growth %.2e at step %d (relaxation %d)\n",
+      st.level_steps[0], st.level_steps[1], st.level_steps[2], st.level_growth[0],
+      st.level_growth[1], st.level_growth[2], st.worst_growth, st.worst_growth_step,
+      st.worst_growth_level);
+}
+
 RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char* type_l,
                      const char* type_r, bool dual, int steps, std::uint64_t seed,
                      const ArmJointLimits& lim_l, const ArmJointLimits& lim_r,
@@ -210,6 +234,8 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
   EXPECT_EQ(parse_const_type(type_r, sel_r).error, ConstTypeError::kOk);
   std::array<JointVec, kArms> ev{JointVec::Zero(), JointVec::Zero()};
   int level = 0;
+  double prev_error = 0.0;
+  int prev_level = 0;
   for (int k = 0; k < steps; ++k) {
     if (k % 100 == 0) {
       // a new push: random, or (one time in three) joint 0 driven hard toward its upper limit
@@ -225,6 +251,7 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
     }
     // The controller re-plans around the pose it finds after every push (as after the return
     // trajectories of chapter 5), except for the hard coordinates, whose reference never moves.
+    double step_error = 0.0;
     for (int a = 0; a < kArms; ++a) {
       const SelectionVectors& sel = a == 0 ? sel_l : sel_r;
       for (int i = 0; i < kTaskDim; ++i) {
@@ -249,7 +276,10 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
                            : i < 6
                                ? std::abs(orientation_error(in.arm[a].R_ref, in.arm[a].R_k)[i - 3])
                                : std::abs(wrap_angle(in.arm[a].x_ref[i] - in.arm[a].x_k[i]));
-          if (!dual || a == 0) st.max_hard_error = std::max(st.max_hard_error, e);
+          if (!dual || a == 0) {
+            step_error = std::max(step_error, e);
+            st.max_hard_error = std::max(st.max_hard_error, e);
+          }
         }
       }
       in.arm[a].qd_ev = ev[a];
@@ -257,13 +287,27 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
     }
     if (dual) {
       in.rel.T_rel_ref = T_rel0;
+      step_error = std::max({step_error, (in.rel.T_rel.translation() - T_rel0.translation()).norm(),
+                             orientation_error(T_rel0.linear(), in.rel.T_rel.linear()).norm()});
       st.max_rel_pos_error = std::max(st.max_rel_pos_error,
                                       (in.rel.T_rel.translation() - T_rel0.translation()).norm());
       st.max_rel_rot_error = std::max(
           st.max_rel_rot_error, orientation_error(T_rel0.linear(), in.rel.T_rel.linear()).norm());
     }
+    if (k > 0) {
+      const double growth = step_error - prev_error;
+      if (growth > 0.0) st.level_growth[static_cast<std::size_t>(prev_level)] += growth;
+      if (growth > st.worst_growth) {
+        st.worst_growth = growth;
+        st.worst_growth_step = k - 1;
+        st.worst_growth_level = prev_level;
+      }
+    }
+    prev_error = step_error;
     QpLawOutput out;
     law.step(in, kDt, out);
+    prev_level = std::clamp(out.relaxation, 0, 2);
+    ++st.level_steps[static_cast<std::size_t>(prev_level)];
     st.fallbacks += out.fallback ? 1 : 0;
     st.softened += out.relaxation > 0 ? 1 : 0;
     st.hard_relaxed += out.relaxation > 1 ? 1 : 0;
@@ -294,26 +338,27 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
 //      joint against its limit
 TEST_F(QpLawTest, LongRandomSingleArmRunsKeepLimitsAndHardCoordinates) {
   for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
-    cfg_.order = order;
-    const bool first = order == QpOrder::kFirstOrder;
-    const RunStats st = closed_loop(model_, cfg_, "222331", "222331", false, 10'000, 99,
-                                    cfg_.joint_limits[0], cfg_.joint_limits[1],
-                                    first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
-    ASSERT_FALSE(HasFatalFailure());
-    std::printf(
-        "%s order single: hard %.2e, closest limit %.2e rad, evasion %.3f m, "
-        "relaxed %d (hard rows %d), fallbacks %d\n",
-        to_string(order), st.max_hard_error, st.closest_limit, st.max_evasion, st.softened,
-        st.hard_relaxed, st.fallbacks);
-    EXPECT_EQ(st.steps, 10'000);
-    // The first-order single-arm law is not held to it: with joints pinned at their limits it
-    // drifts (docs/qp-law.md, "Limitations"); the run still checks its joint limits.
-    if (!first) {
-      EXPECT_LT(st.max_hard_error, kHardTol) << to_string(order);
+    for (const std::uint64_t seed : kSeeds) {
+      cfg_.order = order;
+      const bool first = order == QpOrder::kFirstOrder;
+      const RunStats st = closed_loop(model_, cfg_, "222331", "222331", false, 10'000, seed,
+                                      cfg_.joint_limits[0], cfg_.joint_limits[1],
+                                      first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
+      ASSERT_FALSE(HasFatalFailure());
+      std::printf(
+          "%s order single, seed %d: hard %.2e, closest limit %.2e rad, evasion %.3f m, "
+          "relaxed %d (hard rows %d), fallbacks %d\n",
+          to_string(order), static_cast<int>(seed), st.max_hard_error, st.closest_limit,
+          st.max_evasion, st.softened, st.hard_relaxed, st.fallbacks);
+      print_levels(st);
+      EXPECT_EQ(st.steps, 10'000);
+      EXPECT_LT(st.max_hard_error, kHardTol) << to_string(order) << " seed " << seed;
+      EXPECT_LT(st.closest_limit, 0.01) << to_string(order) << " seed " << seed;
+      EXPECT_GT(st.max_evasion, 0.05) << to_string(order) << " seed " << seed;
+      EXPECT_EQ(st.fallbacks, 0) << to_string(order) << " seed " << seed;
+      // AND (almost) no step needed the least-squares relaxation of the hard rows
+      EXPECT_LE(st.level_steps[2], 5) << to_string(order) << " seed " << seed;
     }
-    EXPECT_LT(st.closest_limit, 0.01) << to_string(order);
-    EXPECT_GT(st.max_evasion, 0.05) << to_string(order);
-    EXPECT_EQ(st.fallbacks, 0) << to_string(order);
   }
 }
 
@@ -322,23 +367,27 @@ TEST_F(QpLawTest, LongRandomSingleArmRunsKeepLimitsAndHardCoordinates) {
 // THEN the relative pose of the two TCPs is held, the tray stays level, limits hold
 TEST_F(QpLawTest, DualArmSkillHoldsTheRelativePose) {
   for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
-    cfg_.order = order;
-    const bool first = order == QpOrder::kFirstOrder;
-    const RunStats st = closed_loop(model_, cfg_, "222331", "222331", true, 10'000, 7,
-                                    cfg_.joint_limits[0], cfg_.joint_limits[1],
-                                    first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
-    ASSERT_FALSE(HasFatalFailure());
-    std::printf(
-        "%s order dual: rel %.2e m %.2e rad, hard %.2e, evasion %.3f m, "
-        "relaxed %d (hard rows %d), fallbacks %d\n",
-        to_string(order), st.max_rel_pos_error, st.max_rel_rot_error, st.max_hard_error,
-        st.max_evasion, st.softened, st.hard_relaxed, st.fallbacks);
-    const double tol = first ? kHardTolFirst : 1e-3;
-    EXPECT_LT(st.max_rel_pos_error, tol) << to_string(order);
-    EXPECT_LT(st.max_rel_rot_error, tol) << to_string(order);
-    EXPECT_LT(st.max_hard_error, tol) << to_string(order);
-    EXPECT_GT(st.max_evasion, 0.05) << to_string(order);
-    EXPECT_EQ(st.fallbacks, 0) << to_string(order);
+    for (const std::uint64_t seed : kDualSeeds) {
+      cfg_.order = order;
+      const bool first = order == QpOrder::kFirstOrder;
+      const RunStats st = closed_loop(model_, cfg_, "222331", "222331", true, 10'000, seed,
+                                      cfg_.joint_limits[0], cfg_.joint_limits[1],
+                                      first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
+      ASSERT_FALSE(HasFatalFailure());
+      std::printf(
+          "%s order dual, seed %d: rel %.2e m %.2e rad, hard %.2e, evasion %.3f m, "
+          "relaxed %d (hard rows %d), fallbacks %d\n",
+          to_string(order), static_cast<int>(seed), st.max_rel_pos_error, st.max_rel_rot_error,
+          st.max_hard_error, st.max_evasion, st.softened, st.hard_relaxed, st.fallbacks);
+      print_levels(st);
+      EXPECT_LT(st.max_rel_pos_error, kHardTol) << to_string(order) << " seed " << seed;
+      EXPECT_LT(st.max_rel_rot_error, kHardTol) << to_string(order) << " seed " << seed;
+      EXPECT_LT(st.max_hard_error, kHardTol) << to_string(order) << " seed " << seed;
+      EXPECT_GT(st.max_evasion, 0.05) << to_string(order) << " seed " << seed;
+      EXPECT_EQ(st.fallbacks, 0) << to_string(order) << " seed " << seed;
+      // AND (almost) no step needed the least-squares relaxation of the hard rows
+      EXPECT_LE(st.level_steps[2], 5) << to_string(order) << " seed " << seed;
+    }
   }
 }
 
