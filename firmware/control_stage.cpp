@@ -68,6 +68,8 @@ ControlStage::ControlStage(const control::RobotModel& model, const ControlStageC
     qc.joint_limits[static_cast<std::size_t>(a)] = control::kinematic_limits(model_.arms[a]);
   if (!qp_.configure(qc))
     throw std::invalid_argument(std::string("control: QP law: ") + qc.validate());
+  if (const char* why = cfg_.limits.validate(); why[0] != '\0')
+    throw std::invalid_argument(std::string("control: one-sided limits: ") + why);
   for (int a = 0; a < 2; ++a) {
     if (!csm_[a].configure(cfg_.thresholds))
       throw std::invalid_argument(
@@ -165,6 +167,25 @@ void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::Con
   n_answers_ = server_.step(t_ns, rx.requests(), rx.pending(), answers_.data(),
                             static_cast<int>(answers_.size()));
   rx.clear_tick();
+
+  // One-sided limits (section 6.2.2) of the skills in force. The QP law is reconfigured only
+  // when that set changes (a skill transition), which resets its warm start and limit states.
+  unsigned mask = 0;
+  for (int i = 0; i < cfg_.limits.count; ++i) {
+    const SkillLimit& e = cfg_.limits.entries[static_cast<std::size_t>(i)];
+    if (server_.skill_number(e.limit.arm) == e.skill) mask |= 1U << static_cast<unsigned>(i);
+  }
+  if (mask != limits_mask_) {
+    control::QpLawConfig qc = qp_.config();
+    qc.n_unilateral = 0;
+    for (int i = 0; i < cfg_.limits.count; ++i) {
+      if ((mask & (1U << static_cast<unsigned>(i))) == 0) continue;
+      qc.unilateral[static_cast<std::size_t>(qc.n_unilateral++)] =
+          cfg_.limits.entries[static_cast<std::size_t>(i)].limit;
+    }
+    (void)qp_.configure(qc);  // valid: SkillLimits::validate() held at construction
+    limits_mask_ = mask;
+  }
 
   // Return trajectories (section 6.3) toward the controller's reference of each coordinate.
   for (int a = 0; a < 2; ++a) {

@@ -24,6 +24,7 @@
 #include "drivers/joint_stream/joint_frame.hpp"
 #include "firmware/protocol_server.hpp"
 #include "firmware/sensing.hpp"
+#include "firmware/skill_limits.hpp"
 #include "firmware/supervisor.hpp"
 
 namespace tcss::firmware {
@@ -55,6 +56,9 @@ struct ControlStageConfig {
   control::ReturnLimits return_angular{2.0, 0.5, 1e-5, 1e-4, true};   ///< rad/s², rad/s
   control::TaskVec nullspace_K = control::TaskVec::Constant(10.0);
   ProtocolServerConfig protocol{};
+  /// One-sided task limits per arm and skill (section 6.2.2, docs/skill-limits.md): the QP
+  /// law gets those of the skills in force (ProtocolServer::skill_number()). QP law only.
+  SkillLimits limits{};
 };
 
 class ControlStage {
@@ -86,6 +90,9 @@ class ControlStage {
     return csm_[arm];
   }
   [[nodiscard]] LawKind law() const noexcept { return cfg_.law; }
+  /// Bit i set: cfg.limits.entries[i] is in force (handed to the QP law) this tick.
+  [[nodiscard]] unsigned limits_in_force() const noexcept { return limits_mask_; }
+  [[nodiscard]] const control::QpLaw& qp_law() const noexcept { return qp_; }
   /// The QP runs the dual-arm problem (6.12 / 6.10) this tick.
   [[nodiscard]] bool dual() const noexcept { return was_dual_; }
 
@@ -104,6 +111,7 @@ class ControlStage {
   std::array<control::TaskVec, 2> xdd_ret_{};
   std::array<control::NullSpaceLaw, 2> nullspace_{};
   control::QpLaw qp_;
+  unsigned limits_mask_ = 0;
   control::QpInputBuilder builder_;
   control::QpLawInput qp_in_{};
   control::QpLawOutput qp_out_{};

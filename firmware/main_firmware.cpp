@@ -10,6 +10,7 @@
 
 #include "control/work_cell.hpp"
 #include "firmware/runtime.hpp"
+#include "firmware/skill_limits.hpp"
 
 namespace {
 
@@ -47,6 +48,8 @@ options:
                         chapter 6 (default) or the null-space law of chapter 5 (docs/qp-law.md)
   --qp-order first|second  QP formulation: first order (6.4/6.6/6.10) or second-order
                         CLIK (6.11/6.12, default)
+  --limits FILE         one-sided task limits per arm and skill, [[limit]] tables
+                        (docs/skill-limits.md; QP law only; default none)
   --no-control          no set-point law and no protocol server: set points always pass
                         through unmodified (also implied by --no-sensors)
   --no-mlock            do not lock memory
@@ -174,6 +177,13 @@ int main(int argc, char** argv) {
         cfg.control.qp_order = control::QpOrder::kSecondOrder;
       } else {
         usage_error("--qp-order must be first or second, not '" + v + "'");
+      }
+    } else if (a == "--limits") {
+      const control::ModelLoadResult lr =
+          firmware::load_skill_limits_file(value(), cfg.control.limits);
+      if (!lr.ok()) {
+        std::fprintf(stderr, "tcss-firmware: %s\n", lr.message().c_str());
+        return 2;
       }
     } else if (a == "--no-control") {
       control_on = false;

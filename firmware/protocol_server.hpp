@@ -149,6 +149,14 @@ class ProtocolServer {
   [[nodiscard]] std::uint8_t faults(int arm) const noexcept { return arms_[arm].faults; }
   /// The arm's skill in force is a dual-arm skill (its request carried a relType in string2).
   [[nodiscard]] bool dual_arm(int arm) const noexcept { return arms_[arm].dual; }
+  /// The number of the skill whose selection vectors the arm's constraint state machine uses
+  /// (value2 of its request: 1-based in the program, 0 when the client sends none); during a
+  /// transition the new skill's. 0 while inactive.
+  [[nodiscard]] std::int32_t skill_number(int arm) const noexcept {
+    const Arm& a = arms_[arm];
+    if (a.state == ProtocolState::kInactive) return 0;
+    return a.state == ProtocolState::kTransitioning ? a.pending_no : a.skill_no;
+  }
   [[nodiscard]] const ProtocolServerCounters& counters() const noexcept { return counters_; }
 
  private:

@@ -72,8 +72,9 @@ File open_out(const std::filesystem::path& p) {
   return f;
 }
 
-firmware::ControlStageConfig stage_config(ScenarioLaw law) {
+firmware::ControlStageConfig stage_config(ScenarioLaw law, const firmware::SkillLimits& limits) {
   firmware::ControlStageConfig c;
+  c.limits = limits;
   c.law = law == ScenarioLaw::kNullSpace ? firmware::LawKind::kNullSpace : firmware::LawKind::kQp;
   if (law == ScenarioLaw::kOff) c.response = firmware::DangerResponse::kNone;
   if (law == ScenarioLaw::kStopOnly) c.response = firmware::DangerResponse::kStopOnly;
@@ -113,6 +114,8 @@ struct Rig {
   std::array<std::uint8_t, 2> counter{0, 0};
   std::uint32_t seq = 0;
   std::int64_t t0_ns = 0;
+  sim::PeopleScript people;  ///< the scenario's, with the run state of their triggers
+  bool was_suspended = false;
 };
 
 void load(const Scenario& s, Rig& r) {
@@ -146,7 +149,7 @@ void load(const Scenario& s, Rig& r) {
   sc.cell = r.cell.cell;
   sc.filter_tolerance_m = r.cell.filter_tolerance_m;
   r.cycle.attach_sensing(sc);
-  r.cycle.attach_control(r.placed, stage_config(s.law), r.fw_controller_tx);
+  r.cycle.attach_control(r.placed, stage_config(s.law, s.limits), r.fw_controller_tx);
   try {
     r.rt = std::make_unique<sim::Irc5Runtime>(r.robot, std::move(progs), r.routed,
                                               sim::Irc5RuntimeOptions{});
@@ -155,6 +158,7 @@ void load(const Scenario& s, Rig& r) {
   }
   r.boards = std::make_unique<sim::SimulatedBoards>(r.placed, sim::SpotModelParams{}, s.seed);
   sim::add_cell_fixtures(r.cell, r.world);
+  r.people = s.people;
   r.t0_ns = r.clock.now_ns() + kPeriodNs;
   for (const BoardFault& f : s.faults) {
     r.boards->silence_board(f.board, r.t0_ns + static_cast<std::int64_t>(f.from_s * 1e9),
@@ -184,10 +188,14 @@ void sent_pose(const Rig& r, std::array<control::JointVec, 2>& q,
 
 /// One period: the IRC5 ticks and sends 1 ms before the firmware's tick, the boards measure at
 /// the same instant; the axes computer follows 1 ms after the tick.
-void step(Rig& r, double t_s, const sim::PeopleScript& people) {
+void step(Rig& r, double t_s) {
   const std::int64_t due = r.timer.due_ns(r.timer.stats().ticks);
   r.clock.set_ns(due - 1'000'000);
   if (r.rt->state() == sim::RunState::kRunning) (void)r.rt->tick();
+  // People who wait for a suspension start leaving when the IRC5 stops the path.
+  if (r.rt->suspended() && !r.was_suspended)
+    (void)r.people.trigger(sim::LeaveTrigger::kSuspension, t_s);
+  r.was_suspended = r.rt->suspended();
   for (int arm = 0; arm < 2; ++arm) {
     drivers::JointSample js;
     if (drivers::make_joint_sample(r.rt->q_ref(arm).data(), r.rt->qd_ref(arm).data(), r.seq, 0,
@@ -202,7 +210,7 @@ void step(Rig& r, double t_s, const sim::PeopleScript& people) {
   std::array<control::JointVec, 2> qd{};
   bool have = false;
   sent_pose(r, q, qd, have);
-  people.world_at(t_s, r.world);
+  r.people.world_at(t_s, r.world);
   r.boards->set_measuring(have);
   (void)r.boards->step(r.clock.now_ns(), q, r.world, *r.boards_bus);
   pump(*r.fw_sensor, r.rings[0]);
@@ -407,7 +415,7 @@ RunSummary run_lockstep(const Scenario& s, const std::string& out_dir) {
   std::int64_t k = 0;
   for (; k < limit && settle < kSettleTicks; ++k) {
     const double t_s = tick_s(k);
-    step(r, t_s, s.people);
+    step(r, t_s);
     const firmware::CycleRecord& rec = r.cycle.last_record();
     std::array<control::JointVec, 2> q{};
     std::array<control::JointVec, 2> qd{};

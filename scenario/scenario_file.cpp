@@ -53,7 +53,7 @@ const toml::node& required(const toml::table& t, const char* key, const std::str
 }
 
 void parse(const toml::table& root, const std::string& base_dir, Scenario& s) {
-  check_keys(root, {"scenario", "person", "fault"}, "the scenario file");
+  check_keys(root, {"scenario", "person", "fault", "limit"}, "the scenario file");
   const toml::node* sn = root.get("scenario");
   if (sn == nullptr || !sn->is_table()) {
     fail(sn != nullptr ? sn->source() : root.source(),
@@ -165,6 +165,9 @@ control::ModelLoadResult load_scenario_string(std::string_view text_in, const st
                                             ? sim::load_people_section(text_in, source, s.people)
                                             : sim::load_people_file(s.people_path, s.people);
     if (!pr.ok()) return pr;
+    // One-sided limits per arm and skill (docs/skill-limits.md).
+    const control::ModelLoadResult lr = firmware::load_skill_limits_section(text_in, source, s.limits);
+    if (!lr.ok()) return lr;
     out = std::move(s);
   } catch (const control::toml_fields::FieldError& f) {
     r.status = control::ModelLoadStatus::kInvalid;

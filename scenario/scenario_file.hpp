@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "control/robot_model.hpp"
+#include "firmware/skill_limits.hpp"
 #include "sim/people.hpp"
 
 namespace tcss::scenario {
@@ -37,6 +38,7 @@ struct Scenario {
   std::string people_path;  ///< resolved; empty when the people are inline (or nobody)
   sim::PeopleScript people;
   std::vector<BoardFault> faults;
+  firmware::SkillLimits limits;  ///< [[limit]] tables: one-sided limits per arm and skill
   std::uint64_t seed = 1;  ///< the simulated boards' noise
 };
 

@@ -21,15 +21,12 @@ PersonPose person_at(const Vec3& feet, double yaw_rad, double height_m) noexcept
   return p;
 }
 
-void PersonScript::place(double t_s, Eigen::Vector2d& xy_m, double& heading_rad) const noexcept {
-  Eigen::Vector2d dir = Eigen::Vector2d::Zero();
-  if (path.empty()) {
-    xy_m.setZero();
-  } else if (constant_velocity) {
-    const double dt = std::fmax(0.0, t_s - path.front().t_s);
-    xy_m = path.front().xy_m + dt * velocity_mps;
-    dir = velocity_mps;
-  } else if (t_s <= path.front().t_s) {
+namespace {
+
+/// Position along `path` (times strictly increasing) at t_s, with the segment's direction.
+void along(const std::vector<Waypoint>& path, double t_s, Eigen::Vector2d& xy_m,
+           Eigen::Vector2d& dir) noexcept {
+  if (t_s <= path.front().t_s) {
     xy_m = path.front().xy_m;
     if (path.size() > 1) dir = path[1].xy_m - path[0].xy_m;
   } else if (t_s >= path.back().t_s) {
@@ -45,6 +42,44 @@ void PersonScript::place(double t_s, Eigen::Vector2d& xy_m, double& heading_rad)
     const double u = span > 0.0 ? (t_s - a.t_s) / span : 1.0;
     xy_m = a.xy_m + u * (b.xy_m - a.xy_m);
     dir = b.xy_m - a.xy_m;
+  }
+}
+
+}  // namespace
+
+void PersonScript::place(double t_s, Eigen::Vector2d& xy_m, double& heading_rad) const noexcept {
+  Eigen::Vector2d dir = Eigen::Vector2d::Zero();
+  if (left_at_s >= 0.0 && t_s >= left_at_s && !leave_path.empty()) {
+    // Leaving: from where the person stood at the trigger, along leave_path (relative times).
+    Eigen::Vector2d from;
+    double h = 0.0;
+    place_unlocked(left_at_s, from, h);
+    const double rel = t_s - left_at_s;
+    if (rel <= leave_path.front().t_s) {
+      const double u = rel / leave_path.front().t_s;
+      xy_m = from + u * (leave_path.front().xy_m - from);
+      dir = leave_path.front().xy_m - from;
+    } else {
+      along(leave_path, rel, xy_m, dir);
+    }
+    heading_rad = fixed_yaw ? yaw_rad
+                            : (dir.squaredNorm() > 1e-12 ? std::atan2(dir.y(), dir.x()) : h);
+    return;
+  }
+  place_unlocked(t_s, xy_m, heading_rad);
+}
+
+void PersonScript::place_unlocked(double t_s, Eigen::Vector2d& xy_m,
+                                  double& heading_rad) const noexcept {
+  Eigen::Vector2d dir = Eigen::Vector2d::Zero();
+  if (path.empty()) {
+    xy_m.setZero();
+  } else if (constant_velocity) {
+    const double dt = std::fmax(0.0, t_s - path.front().t_s);
+    xy_m = path.front().xy_m + dt * velocity_mps;
+    dir = velocity_mps;
+  } else {
+    along(path, t_s, xy_m, dir);
   }
   if (fixed_yaw) {
     heading_rad = yaw_rad;
@@ -68,6 +103,16 @@ void PeopleScript::world_at(double t_s, WorldState& world) const noexcept {
   }
 }
 
+int PeopleScript::trigger(LeaveTrigger what, double t_s) noexcept {
+  int n = 0;
+  for (PersonScript& p : people) {
+    if (what == LeaveTrigger::kNone || p.leave_on != what || p.left_at_s >= 0.0) continue;
+    p.left_at_s = t_s;
+    ++n;
+  }
+  return n;
+}
+
 void add_cell_fixtures(const control::WorkCellConfig& cell, WorldState& world) noexcept {
   for (int i = 0; i < cell.cell.box_count && world.box_count < kMaxWorldBoxes; ++i) {
     const auto& b = cell.cell.boxes[static_cast<std::size_t>(i)];
@@ -87,9 +132,39 @@ Eigen::Vector2d xy(const toml::node& n, const std::string& what) {
   return {number(*a->get(0), what + "[0]"), number(*a->get(1), what + "[1]")};
 }
 
+/// Timed waypoints; `relative`: times after an event, the first one later than 0.
+std::vector<Waypoint> waypoints(const toml::node& n, const std::string& what, bool relative) {
+  const char* key = relative ? " leave_waypoints" : " waypoints";
+  const char* one = relative ? " leave waypoint " : " waypoint ";
+  const toml::array* arr = n.as_array();
+  if (arr == nullptr || arr->empty()) {
+    fail(n.source(), what + key + " must be a non-empty array of { t_s, xy_m }");
+  }
+  std::vector<Waypoint> path;
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    const std::string w = what + one + std::to_string(i + 1);
+    const toml::table* wt = arr->get(i)->as_table();
+    if (wt == nullptr) fail(arr->get(i)->source(), w + " must be { t_s = .., xy_m = [x, y] }");
+    check_keys(*wt, {"t_s", "xy_m"}, w);
+    const toml::node* tn = wt->get("t_s");
+    const toml::node* xn = wt->get("xy_m");
+    if (tn == nullptr || xn == nullptr) fail(wt->source(), w + " needs t_s and xy_m");
+    Waypoint wp{number(*tn, w + " t_s"), xy(*xn, w + " xy_m")};
+    if (!path.empty() && !(wp.t_s > path.back().t_s)) {
+      fail(tn->source(), w + " t_s must be later than the waypoint before it");
+    }
+    if (relative && path.empty() && !(wp.t_s > 0.0)) {
+      fail(tn->source(), w + " t_s is seconds after the event and must be more than 0");
+    }
+    path.push_back(wp);
+  }
+  return path;
+}
+
 PersonScript parse_person(const toml::table& t, const std::string& what) {
   check_keys(t,
-             {"name", "height_m", "yaw_rad", "waypoints", "start_xy_m", "velocity_mps", "start_s"},
+             {"name", "height_m", "yaw_rad", "waypoints", "start_xy_m", "velocity_mps", "start_s",
+              "leave_on", "leave_waypoints"},
              what);
   PersonScript p;
   p.name = what;
@@ -114,24 +189,7 @@ PersonScript parse_person(const toml::table& t, const std::string& what) {
                          "start_xy_m = [x, y] with velocity_mps = [vx, vy]");
   }
   if (wps != nullptr) {
-    const toml::array* arr = wps->as_array();
-    if (arr == nullptr || arr->empty()) {
-      fail(wps->source(), what + " waypoints must be a non-empty array of { t_s, xy_m }");
-    }
-    for (std::size_t i = 0; i < arr->size(); ++i) {
-      const std::string w = what + " waypoint " + std::to_string(i + 1);
-      const toml::table* wt = arr->get(i)->as_table();
-      if (wt == nullptr) fail(arr->get(i)->source(), w + " must be { t_s = .., xy_m = [x, y] }");
-      check_keys(*wt, {"t_s", "xy_m"}, w);
-      const toml::node* tn = wt->get("t_s");
-      const toml::node* xn = wt->get("xy_m");
-      if (tn == nullptr || xn == nullptr) fail(wt->source(), w + " needs t_s and xy_m");
-      Waypoint wp{number(*tn, w + " t_s"), xy(*xn, w + " xy_m")};
-      if (!p.path.empty() && !(wp.t_s > p.path.back().t_s)) {
-        fail(tn->source(), w + " t_s must be later than the waypoint before it");
-      }
-      p.path.push_back(wp);
-    }
+    p.path = waypoints(*wps, what, false);
   } else {
     const toml::node* v = t.get("velocity_mps");
     if (v == nullptr) fail(t.source(), what + " has start_xy_m but no velocity_mps = [vx, vy]");
@@ -143,6 +201,20 @@ PersonScript parse_person(const toml::table& t, const std::string& what) {
     if (p.velocity_mps.norm() > 3.0) {
       fail(v->source(), what + " velocity_mps is over 3 m/s; a walking person is under 2 m/s");
     }
+  }
+  const toml::node* on = t.get("leave_on");
+  const toml::node* lw = t.get("leave_waypoints");
+  if ((on != nullptr) != (lw != nullptr)) {
+    fail((on != nullptr ? on : lw)->source(),
+         what + " needs both leave_on = \"suspension\" and leave_waypoints = [{ t_s, xy_m }, ..]");
+  }
+  if (on != nullptr) {
+    const auto* s = on->as_string();
+    if (s == nullptr || s->get() != "suspension") {
+      fail(on->source(), what + " leave_on must be \"suspension\"");
+    }
+    p.leave_on = LeaveTrigger::kSuspension;
+    p.leave_path = waypoints(*lw, what, true);
   }
   return p;
 }

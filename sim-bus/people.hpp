@@ -1,10 +1,13 @@
 // People in the simulated cell (docs/people.md): capsule skeletons (legs, torso, head, arms)
 // moving along a scripted path of timed waypoints (linear interpolation, standing still
-// before the first and after the last) or with a constant velocity. Loaded at init from TOML;
-// world_at() is @rt_safe (no allocation) so a stepping loop can call it every tick.
+// before the first and after the last) or with a constant velocity, and optionally leaving
+// along a second path once the simulation reports an event (a suspension of the skill).
+// Loaded at init from TOML; world_at() and trigger() are @rt_safe (no allocation) so a stepping
+// loop can call them every tick.
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -20,6 +23,12 @@ struct Waypoint {
   Eigen::Vector2d xy_m = Eigen::Vector2d::Zero();
 };
 
+/// An event of the simulated run that can send a person away (`leave_on`).
+enum class LeaveTrigger : std::uint8_t {
+  kNone = 0,
+  kSuspension = 1,  ///< the emulated controller stopped the arms' path (a suspended skill)
+};
+
 struct PersonScript {
   std::string name;
   double height_m = 1.75;
@@ -28,9 +37,16 @@ struct PersonScript {
   std::vector<Waypoint> path;  ///< timed waypoints, or one start point for constant velocity
   bool constant_velocity = false;
   Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();
+  /// The person follows `path` until `leave_on` happens, then walks `leave_path` from where
+  /// they stand: waypoint times relative to the event, strictly increasing, the first > 0.
+  LeaveTrigger leave_on = LeaveTrigger::kNone;
+  std::vector<Waypoint> leave_path;
+  double left_at_s = -1.0;  ///< run state: when the trigger happened (-1: not yet)
 
   /// @rt_safe Where the feet are at time t_s, and the heading.
   void place(double t_s, Eigen::Vector2d& xy_m, double& heading_rad) const noexcept;
+  /// @rt_safe As place(), ignoring the trigger (the scripted path alone).
+  void place_unlocked(double t_s, Eigen::Vector2d& xy_m, double& heading_rad) const noexcept;
   /// @rt_safe The skeleton at time t_s.
   [[nodiscard]] PersonPose at(double t_s) const noexcept;
 };
@@ -39,6 +55,9 @@ struct PeopleScript {
   std::vector<PersonScript> people;
   /// @rt_safe Sets world.people and world.person_count for time t_s (boxes untouched).
   void world_at(double t_s, WorldState& world) const noexcept;
+  /// @rt_safe Event `what` happened at t_s: every person waiting for it starts leaving (once).
+  /// Returns how many did.
+  int trigger(LeaveTrigger what, double t_s) noexcept;
 };
 
 /// A standing person with feet at `feet`, facing `yaw_rad` (0: facing +x).
