@@ -45,9 +45,13 @@ struct Coordinate {
   const char* name;
   bool linear;
 };
-constexpr std::array<Coordinate, control::kTaskDim> kCoordinates{
-    {{"x", true}, {"y", true}, {"z", true}, {"rx", false}, {"ry", false}, {"rz", false},
-     {"swivel", false}}};
+constexpr std::array<Coordinate, control::kTaskDim> kCoordinates{{{"x", true},
+                                                                  {"y", true},
+                                                                  {"z", true},
+                                                                  {"rx", false},
+                                                                  {"ry", false},
+                                                                  {"rz", false},
+                                                                  {"swivel", false}}};
 
 SkillLimit parse_limit(const toml::table& t, const std::string& what) {
   check_keys(t,
@@ -94,8 +98,8 @@ SkillLimit parse_limit(const toml::table& t, const std::string& what) {
   const toml::node* lo = t.get(min_key);
   const toml::node* hi = t.get(max_key);
   if ((lo != nullptr) == (hi != nullptr)) {
-    fail(t.source(), what + " needs exactly one of " + min_key + " (the coordinate stays above) or " +
-                         max_key + " (it stays below)");
+    fail(t.source(), what + " needs exactly one of " + min_key +
+                         " (the coordinate stays above) or " + max_key + " (it stays below)");
   }
   e.limit.upper = hi != nullptr;
   e.limit.bound = number(hi != nullptr ? *hi : *lo, what + " bound");
@@ -147,7 +151,8 @@ control::ModelLoadResult load(std::string_view text, const std::string& source, 
             parse_limit(*arr->get(i)->as_table(), "[[limit]] number " + std::to_string(i + 1));
         s.count = static_cast<int>(i + 1);
         const char* why = s.validate();
-        if (why[0] != '\0') fail(arr->get(i)->source(), "[[limit]] number " + std::to_string(i + 1) + ": " + why);
+        if (why[0] != '\0')
+          fail(arr->get(i)->source(), "[[limit]] number " + std::to_string(i + 1) + ": " + why);
       }
     }
     out = s;
@@ -170,8 +175,8 @@ control::ModelLoadResult load_skill_limits_string(std::string_view text, const s
   return load(text, source, true, out);
 }
 
-control::ModelLoadResult load_skill_limits_section(std::string_view text,
-                                                   const std::string& source, SkillLimits& out) {
+control::ModelLoadResult load_skill_limits_section(std::string_view text, const std::string& source,
+                                                   SkillLimits& out) {
   return load(text, source, false, out);
 }
 

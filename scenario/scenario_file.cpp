@@ -166,7 +166,8 @@ control::ModelLoadResult load_scenario_string(std::string_view text_in, const st
                                             : sim::load_people_file(s.people_path, s.people);
     if (!pr.ok()) return pr;
     // One-sided limits per arm and skill (docs/skill-limits.md).
-    const control::ModelLoadResult lr = firmware::load_skill_limits_section(text_in, source, s.limits);
+    const control::ModelLoadResult lr =
+        firmware::load_skill_limits_section(text_in, source, s.limits);
     if (!lr.ok()) return lr;
     out = std::move(s);
   } catch (const control::toml_fields::FieldError& f) {

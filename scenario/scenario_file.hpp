@@ -39,7 +39,7 @@ struct Scenario {
   sim::PeopleScript people;
   std::vector<BoardFault> faults;
   firmware::SkillLimits limits;  ///< [[limit]] tables: one-sided limits per arm and skill
-  std::uint64_t seed = 1;  ///< the simulated boards' noise
+  std::uint64_t seed = 1;        ///< the simulated boards' noise
 };
 
 /// Loaders; never throw. On failure `out` is unchanged and message() is

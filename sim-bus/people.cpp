@@ -62,8 +62,8 @@ void PersonScript::place(double t_s, Eigen::Vector2d& xy_m, double& heading_rad)
     } else {
       along(leave_path, rel, xy_m, dir);
     }
-    heading_rad = fixed_yaw ? yaw_rad
-                            : (dir.squaredNorm() > 1e-12 ? std::atan2(dir.y(), dir.x()) : h);
+    heading_rad =
+        fixed_yaw ? yaw_rad : (dir.squaredNorm() > 1e-12 ? std::atan2(dir.y(), dir.x()) : h);
     return;
   }
   place_unlocked(t_s, xy_m, heading_rad);

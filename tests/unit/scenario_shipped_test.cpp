@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -243,7 +244,6 @@ TEST(ShippedScenario, BadLimitsAreRefused) {
   EXPECT_DOUBLE_EQ(ok.entries[0].limit.v_max, 1.0);
 }
 
-
 /// Rows of the trace within [from_s, to_s].
 std::vector<std::size_t> rows_between(const Trace& t, double from_s, double to_s) {
   std::vector<std::size_t> out;
@@ -262,7 +262,7 @@ std::vector<std::size_t> rows_between(const Trace& t, double from_s, double to_s
 struct PalletisingFigures {
   double position_m = 0.0;
   double fork_axis_rad = 0.0;
-  double level = 0.0;  ///< largest vertical component of the tool's z or y axis
+  double level = 0.0;                  ///< largest vertical component of the tool's z or y axis
   std::array<int, 5> relaxed_ticks{};  ///< per skill
 };
 
@@ -281,8 +281,7 @@ PalletisingFigures palletising_figures(const Scenario& s, const RunSummary& sum,
       if (k == 1 || k == 3) {
         const double y = k == 1 ? 0.25 : 0.42;
         f.position_m = std::max({f.position_m, std::abs(p.y() - y), std::abs(p.z() - 0.08)});
-        f.fork_axis_rad =
-            std::max(f.fork_axis_rad, std::acos(std::clamp(R(0, 2), -1.0, 1.0)));
+        f.fork_axis_rad = std::max(f.fork_axis_rad, std::acos(std::clamp(R(0, 2), -1.0, 1.0)));
       } else if (k == 2) {
         f.level = std::max({f.level, std::abs(R(2, 2)), std::abs(R(2, 1))});
       }
@@ -309,10 +308,11 @@ TEST(ShippedScenario, PalletisingCrossingRelaxesAndHoldsTheHardCoordinates) {
   EXPECT_EQ(sum.firmware_faults, 0u);
   EXPECT_EQ(sum.deadline_misses, 0u);
   const PalletisingFigures f = palletising_figures(s, sum, dir);
-  std::printf("palletising: completed %.2f s, relaxed %lld ticks (%d in the insertion), min "
-              "distance %.3f m; hard rows: position %.2e m, fork axis %.2e rad, level %.2e\n",
-              sum.completion_time_s, static_cast<long long>(sum.relaxed_ticks[0]),
-              f.relaxed_ticks[1], sum.min_distance_m, f.position_m, f.fork_axis_rad, f.level);
+  std::printf(
+      "palletising: completed %.2f s, relaxed %lld ticks (%d in the insertion), min "
+      "distance %.3f m; hard rows: position %.2e m, fork axis %.2e rad, level %.2e\n",
+      sum.completion_time_s, static_cast<long long>(sum.relaxed_ticks[0]), f.relaxed_ticks[1],
+      sum.min_distance_m, f.position_m, f.fork_axis_rad, f.level);
   EXPECT_GT(f.relaxed_ticks[1], 0) << "the person passes while the forks go in";
   EXPECT_LT(f.position_m, 2e-3);
   EXPECT_LT(f.fork_axis_rad, 5e-3);
@@ -335,9 +335,10 @@ TEST(ShippedScenario, DISABLED_PalletisingCrossingWhileCarryingHoldsTheLoadLevel
   const RunSummary sum = run_lockstep(s, dir);
   EXPECT_TRUE(sum.completed) << sum.irc5_error;
   const PalletisingFigures f = palletising_figures(s, sum, dir);
-  std::printf("palletising while carrying: relaxed %d ticks in skill 3; hard rows: position "
-              "%.2e m, fork axis %.2e rad, level %.2e\n",
-              f.relaxed_ticks[2], f.position_m, f.fork_axis_rad, f.level);
+  std::printf(
+      "palletising while carrying: relaxed %d ticks in skill 3; hard rows: position "
+      "%.2e m, fork axis %.2e rad, level %.2e\n",
+      f.relaxed_ticks[2], f.position_m, f.fork_axis_rad, f.level);
   EXPECT_GT(f.relaxed_ticks[2], 0);
   EXPECT_LT(f.position_m, 2e-3);
   EXPECT_LT(f.fork_axis_rad, 5e-3);
@@ -379,13 +380,122 @@ TEST(ShippedScenario, BlindHoleLimitIsNeverCrossed) {
   const RunSummary sum_free = run_lockstep(free, out_dir("blind-hole-no-limit"));
   int z_relaxed_free = 0;
   const double lowest_free = deepest(out_dir("blind-hole-no-limit"), sum_free, z_relaxed_free);
-  std::printf("blind hole: bound %.4f m, deepest %.5f m with the limit (z relaxed %d ticks), "
-              "%.5f m without (%d ticks); completed %.2f s, min distance %.3f m\n",
-              bound, lowest, z_relaxed, lowest_free, z_relaxed_free, sum.completion_time_s,
-              sum.min_distance_m);
+  std::printf(
+      "blind hole: bound %.4f m, deepest %.5f m with the limit (z relaxed %d ticks), "
+      "%.5f m without (%d ticks); completed %.2f s, min distance %.3f m\n",
+      bound, lowest, z_relaxed, lowest_free, z_relaxed_free, sum.completion_time_s,
+      sum.min_distance_m);
   EXPECT_GT(z_relaxed, 0);
   EXPECT_GE(lowest, bound - 1e-4);
   EXPECT_LT(lowest_free, lowest);
+}
+
+// GIVEN the tray task and a person who walks up to the left arm during skill 1 and stands
+//       there until the skill is suspended (leave_on = "suspension"), then walks away
+// WHEN it runs in lockstep with the QP law
+// THEN a suspension happens while the person stands there, the person leaves after it (the
+//      distance grows past half a metre within 3 s), the skill resumes and the task
+//      completes; with the same person who never leaves the task does not complete in 30 s
+TEST(ShippedScenario, PersonLeavesOnSuspensionAndTheSkillResumes) {
+  const Scenario s = load("person_leaves");
+  const std::string dir = out_dir("person-leaves");
+  const RunSummary sum = run_lockstep(s, dir);
+  EXPECT_TRUE(sum.completed) << sum.irc5_error;
+  expect_every_skill_ran(sum, 0, 3);
+  expect_every_skill_ran(sum, 1, 3);
+  EXPECT_GE(sum.suspensions, 1);
+  EXPECT_EQ(sum.resumptions, sum.suspensions);
+  EXPECT_GT(sum.min_distance_m, 0.0);
+  EXPECT_EQ(sum.firmware_faults, 0u);
+  const Trace tr = read_trace(dir);
+  double t_susp = -1.0;
+  double d_susp = 0.0;
+  double d_before = std::numeric_limits<double>::infinity();
+  double d_after = 0.0;
+  for (std::size_t i = 0; i < tr.rows.size(); ++i) {
+    const double t = tr.num(i, "t_s");
+    if (t_susp < 0.0 && tr.at(i, "suspended") == "1") {
+      t_susp = t;
+      d_susp = tr.num(i, "min_distance_m");
+    }
+    if (t_susp < 0.0 && t > 2.5) d_before = std::min(d_before, tr.num(i, "min_distance_m"));
+    if (t_susp >= 0.0 && t >= t_susp + 3.0 && d_after == 0.0) d_after = tr.num(i, "min_distance_m");
+  }
+  std::printf(
+      "person leaves: suspended at %.3f s (distance %.3f m), %.3f m 3 s later; "
+      "completed %.2f s\n",
+      t_susp, d_susp, d_after, sum.completion_time_s);
+  ASSERT_GT(t_susp, 0.0);
+  EXPECT_LT(d_susp, 0.2) << "suspended while the person stands at the arm";
+  EXPECT_GT(d_after, 0.5) << "the person has left";
+  // the skill that was suspended (left arm, skill 1) ended after the suspension
+  EXPECT_GT(sum.skills[0][0].end_s, t_susp);
+
+  Scenario stays = s;
+  stays.duration_s = 30.0;
+  stays.people.people[0].leave_on = sim::LeaveTrigger::kNone;
+  const RunSummary kept = run_lockstep(stays, out_dir("person-stays"));
+  std::printf("person stays: completed %d, %d suspension(s)\n", kept.completed ? 1 : 0,
+              kept.suspensions);
+  EXPECT_FALSE(kept.completed);
+}
+
+// GIVEN the tray task in the empty cell with sensor board 1 (left arm) silent from 9.0 to
+//       9.6 s, during the dual-arm lift: past its stale timeout (120 ms), short of its lost
+//       timeout (1 s)
+// WHEN it runs in lockstep with the QP law
+// THEN the safe reaction of docs/safety.md: the left arm's danger is forced to maximum while
+//      the board is stale, and only then; the skill is suspended and the left arm held still
+//      (its set-point velocities go to zero) until the board speaks again; then the skill
+//      resumes, no fault is latched and the task completes, later than in the empty cell
+TEST(ShippedScenario, SilentBoardSuspendsHoldsAndRecovers) {
+  const Scenario s = load("silent_board");
+  const std::string dir = out_dir("silent-board");
+  const RunSummary sum = run_lockstep(s, dir);
+  EXPECT_TRUE(sum.completed) << sum.irc5_error;
+  expect_every_skill_ran(sum, 0, 3);
+  ASSERT_EQ(s.faults.size(), 1u);
+  const BoardFault& f = s.faults[0];
+  EXPECT_GT(sum.forced_danger_ticks[0], 0);
+  EXPECT_LE(sum.forced_danger_ticks[0], static_cast<std::int64_t>((f.to_s - f.from_s) / 0.004));
+  EXPECT_EQ(sum.forced_danger_ticks[1], 0);
+  EXPECT_GE(sum.suspensions, 1);
+  EXPECT_EQ(sum.resumptions, sum.suspensions);
+  EXPECT_EQ(sum.firmware_faults, 0u);
+  EXPECT_EQ(sum.fault_ticks, 0);
+  const Trace tr = read_trace(dir);
+  double first_forced = -1.0;
+  double last_forced = -1.0;
+  double first_suspended = -1.0;
+  double last_suspended = -1.0;
+  for (std::size_t i = 0; i < tr.rows.size(); ++i) {
+    const double t = tr.num(i, "t_s");
+    if (tr.num(i, "danger_l") >= 1e9) {
+      if (first_forced < 0.0) first_forced = t;
+      last_forced = t;
+    }
+    if (tr.at(i, "csm_l") == "suspended") {
+      if (first_suspended < 0.0) first_suspended = t;
+      last_suspended = t;
+    }
+  }
+  double held_qd = 0.0;  // the left arm's fastest joint while suspended, after braking
+  for (const std::size_t i : rows_between(tr, first_suspended + 0.2, last_suspended)) {
+    for (int j = 1; j <= control::kJoints; ++j)
+      held_qd = std::max(held_qd, std::abs(tr.num(i, "qd_l" + std::to_string(j))));
+  }
+  const RunSummary empty = run_lockstep(load("empty"), out_dir("silent-board-empty"));
+  std::printf(
+      "silent board: forced %.3f..%.3f s (%lld ticks), suspended %.3f..%.3f s, held "
+      "|qd| %.2e rad/s; completed %.2f s (empty cell %.2f s)\n",
+      first_forced, last_forced, static_cast<long long>(sum.forced_danger_ticks[0]),
+      first_suspended, last_suspended, held_qd, sum.completion_time_s, empty.completion_time_s);
+  EXPECT_GE(first_forced, f.from_s + 0.12 - 0.01);
+  EXPECT_LE(last_forced, f.to_s + 0.05);
+  ASSERT_GT(first_suspended, f.from_s);
+  EXPECT_LT(first_suspended, f.to_s);
+  EXPECT_LT(held_qd, 1e-3);
+  EXPECT_GT(sum.completion_time_s, empty.completion_time_s);
 }
 
 }  // namespace
