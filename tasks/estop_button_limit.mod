@@ -2,10 +2,10 @@
 ! blind hole's axis as a one-sided limit (section 6.2.2) instead of a hard coordinate:
 !   skill 1 free-space move to the button picking position  "222111"
 !   skill 2 button picking from the dispenser (peg in a blind hole along z): x y rx ry hard,
-!           z a skill coordinate, rotation about the hole axis soft  "331331"
-! In skill 2 the firmware may relax z when the danger is high, so the arm can evade upwards,
-! out of the hole; the bottom of the hole is a lower bound on z that the firmware's limits
-! file or scenario gives ([[limit]] arm = "right", skill = 2, coordinate = "z",
+!           z and the rotation about the hole axis soft  "331331"
+! In skill 2 the firmware may relax z when the danger reaches CDF_med (section 3.3), so the
+! gripper can evade along the hole axis; the bottom of the hole is a lower bound on z that
+! the firmware's limits file or scenario gives ([[limit]] arm = "right", skill = 2, coordinate = "z",
 ! docs/skill-limits.md). Targets as in estop_button.mod: robot base frame, mm, gripper down.
 MODULE T_ROB_R
   CONST robtarget above_dispenser := [[420, -260, 220], [0, 0, 1, 0]];

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "control/kinematics.hpp"
 #include "control/robot_model.hpp"
 #include "control/work_cell.hpp"
@@ -194,6 +195,27 @@ TEST(ShippedScenario, PersonLeavesOnSuspension) {
     EXPECT_EQ(e.line, c.line) << e.message();
     EXPECT_NE(e.message().find(c.says), std::string::npos) << e.message();
   }
+}
+
+// GIVEN a people script with a person who leaves on a suspension
+// WHEN the stepping loop triggers the event and places the people every tick
+// THEN no heap operation happens (trigger() and world_at() are @rt_safe)
+TEST(ShippedScenario, PeopleTriggerDoesNotAllocate) {
+  sim::PeopleScript s;
+  ASSERT_TRUE(sim::load_people_string(
+                  "[[person]]\nwaypoints = [ { t_s = 0, xy_m = [2, 0] } ]\n"
+                  "leave_on = \"suspension\"\n"
+                  "leave_waypoints = [ { t_s = 1, xy_m = [1, 1] }, { t_s = 2, xy_m = [1, 3] } ]\n",
+                  "p.toml", s)
+                  .ok());
+  sim::WorldState w;
+  const std::size_t before = test::alloc_count();
+  for (int k = 0; k < 1000; ++k) {
+    if (k == 300) (void)s.trigger(sim::LeaveTrigger::kSuspension, k * 0.004);
+    s.world_at(k * 0.004, w);
+  }
+  EXPECT_EQ(test::alloc_count() - before, 0u);
+  EXPECT_EQ(w.person_count, 1);
 }
 
 // GIVEN [[limit]] tables with one mistake each
