@@ -136,6 +136,15 @@ TEST(ShippedScenario, FilesLoad) {
   EXPECT_DOUBLE_EQ(lim.limit.bound, 0.092);
   EXPECT_DOUBLE_EQ(lim.limit.threshold, 0.01);
 
+  // the same limit as a file for tcss-firmware --limits
+  firmware::SkillLimits file;
+  const auto fr =
+      firmware::load_skill_limits_file(source("config/limits/estop_button_limit.toml"), file);
+  ASSERT_TRUE(fr.ok()) << fr.message();
+  ASSERT_EQ(file.count, 1);
+  EXPECT_EQ(file.entries[0].skill, lim.skill);
+  EXPECT_DOUBLE_EQ(file.entries[0].limit.bound, lim.limit.bound);
+
   const Scenario l = load("person_leaves");
   ASSERT_EQ(l.people.people.size(), 1u);
   EXPECT_EQ(l.people.people[0].leave_on, sim::LeaveTrigger::kSuspension);
