@@ -10,6 +10,7 @@
 
 #include "control/work_cell.hpp"
 #include "firmware/runtime.hpp"
+#include "firmware/skill_limits.hpp"
 
 namespace {
 
@@ -52,6 +53,8 @@ options:
                         evade; none: never react to danger (set points forwarded, the
                         protocol still answered). The last two are the baselines of
                         docs/scenarios.md, not for use next to people.
+  --limits FILE         one-sided task limits per arm and skill, [[limit]] tables
+                        (docs/skill-limits.md; QP law only; default none)
   --no-control          no set-point law and no protocol server: set points always pass
                         through unmodified (also implied by --no-sensors)
   --no-mlock            do not lock memory
@@ -190,6 +193,13 @@ int main(int argc, char** argv) {
         cfg.control.response = firmware::DangerResponse::kNone;
       } else {
         usage_error("--danger-response must be evade, stop_only or none, not '" + v + "'");
+      }
+    } else if (a == "--limits") {
+      const control::ModelLoadResult lr =
+          firmware::load_skill_limits_file(value(), cfg.control.limits);
+      if (!lr.ok()) {
+        std::fprintf(stderr, "tcss-firmware: %s\n", lr.message().c_str());
+        return 2;
       }
     } else if (a == "--no-control") {
       control_on = false;
