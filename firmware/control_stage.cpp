@@ -1,5 +1,6 @@
 #include "firmware/control_stage.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <span>
@@ -13,6 +14,44 @@ using control::kTaskDim;
 using drivers::JointSample;
 
 namespace {
+
+/// Largest joint-position and velocity difference at which the hand-back ends.
+constexpr double kHandBackTolRad = 1e-4;
+constexpr double kHandBackTolRadS = 1e-3;
+
+/// @rt_safe One hand-back step of an arm: from the last set point (q_k, qd_k) toward the
+/// controller's (q_ref, qd_ref), each joint with the reference's velocity plus an approach
+/// that brakes with half the joint's deceleration (so it arrives at rest relative to the
+/// reference), clamped to the bounds of section 6.2.1 (position, velocity, acceleration and
+/// the braking bound of Fig. 6.1). Returns true (and leaves q_next, qd_next unset) when the
+/// set point is already within the tolerances of the reference: the hand-back is over.
+bool hand_back_step(const control::ArmJointLimits& lim, const JointVec& q_k, const JointVec& qd_k,
+                    const JointVec& q_ref, const JointVec& qd_ref, double dt_s, JointVec& q_next,
+                    JointVec& qd_next) noexcept {
+  bool done = true;
+  for (int j = 0; j < kJoints; ++j) {
+    done = done && std::abs(q_ref(j) - q_k(j)) <= kHandBackTolRad &&
+           std::abs(qd_ref(j) - qd_k(j)) <= kHandBackTolRadS;
+  }
+  if (done) return true;
+  for (int j = 0; j < kJoints; ++j) {
+    const control::KinematicLimits& l = lim[static_cast<std::size_t>(j)];
+    const double e = q_ref(j) - q_k(j);
+    const double a = 0.5 * std::min(l.qdd_max_radps2, -l.qdd_min_radps2);
+    const double approach = std::min(std::sqrt(2.0 * a * std::abs(e)), std::abs(e) / dt_s);
+    double v = qd_ref(j) + std::copysign(approach, e);
+    control::VelocityBounds b;
+    if (control::next_velocity_bounds(l, q_k(j), qd_k(j), dt_s, b) ==
+        control::JointBoundStatus::kOk) {
+      v = std::clamp(v, b.lo_radps, b.hi_radps);
+    } else {
+      v = std::clamp(v, qd_k(j) + l.qdd_min_radps2 * dt_s, qd_k(j) + l.qdd_max_radps2 * dt_s);
+    }
+    qd_next(j) = v;
+    q_next(j) = q_k(j) + v * dt_s;
+  }
+  return false;
+}
 
 JointVec q_of(const JointSample& s) noexcept {
   JointVec q;
@@ -64,8 +103,10 @@ ControlStage::ControlStage(const control::RobotModel& model, const ControlStageC
     throw std::invalid_argument("control: the obstacle memory must be 0 to 1 s");
   control::QpLawConfig qc;
   qc.order = cfg_.qp_order;
-  for (int a = 0; a < control::kArms; ++a)
+  for (int a = 0; a < control::kArms; ++a) {
     qc.joint_limits[static_cast<std::size_t>(a)] = control::kinematic_limits(model_.arms[a]);
+    limits_[static_cast<std::size_t>(a)] = qc.joint_limits[static_cast<std::size_t>(a)];
+  }
   if (!qp_.configure(qc))
     throw std::invalid_argument(std::string("control: QP law: ") + qc.validate());
   if (const char* why = cfg_.limits.validate(); why[0] != '\0')
@@ -239,12 +280,26 @@ void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::Con
   }
   for (int a = 0; a < 2; ++a) {
     modifying_[a] = modify[a] && kin_ok;
+    JointVec q_next;
+    JointVec qd_next;
+    // The hand-back: the law stopped modifying this arm, but its last set point is not the
+    // controller's (the return trajectories of section 6.3 bring the task coordinates back,
+    // not the self-motion of the evasion), so passing the controller's set point through now
+    // would make the joints jump. Until they are within kHandBackTolRad of it, the set point
+    // moves toward it within the joint limits (a tcss addition, docs/safety.md).
+    handing_back_[a] = false;
+    if (!modifying_[a] && was_modifying_[a] && kin_ok &&
+        !hand_back_step(limits_[a], q_k_[a], qd_k_[a], qref[a].q_ic, qref[a].qd_ic, dt_s, q_next,
+                        qd_next)) {
+      handing_back_[a] = true;
+      modifying_[a] = true;
+    }
     if (!modifying_[a]) {
       was_modifying_[a] = false;
     } else {
-      JointVec q_next;
-      JointVec qd_next;
-      if (cfg_.law == LawKind::kQp) {
+      if (handing_back_[a]) {
+        // q_next, qd_next from the hand-back above.
+      } else if (cfg_.law == LawKind::kQp) {
         q_next = qp_out_.q_ref[a];
         qd_next = qp_out_.qd_ref[a];
       } else {

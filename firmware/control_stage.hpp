@@ -76,6 +76,9 @@ class ControlStage {
             const std::array<bool, 2>& have_sent,
             const std::array<drivers::JointSample, 2>& last_sent) noexcept;
 
+  /// True while `arm` is being handed back: the law has stopped, and its set point is brought
+  /// to the controller's reference in joint space before set points pass through again.
+  [[nodiscard]] bool handing_back(int arm) const noexcept { return handing_back_[arm]; }
   /// True when this tick's set point of `arm` comes from the law (setpoint(arm)).
   [[nodiscard]] bool modifying(int arm) const noexcept { return modifying_[arm]; }
   [[nodiscard]] const drivers::JointSample& setpoint(int arm) const noexcept { return out_[arm]; }
@@ -126,6 +129,8 @@ class ControlStage {
   std::array<control::JointVec, 2> qd_k_{};
   std::array<control::JointVec, 2> prev_qd_ic_{};
   std::array<bool, 2> was_modifying_{};
+  std::array<bool, 2> handing_back_{};
+  std::array<control::ArmJointLimits, 2> limits_{};
   bool was_dual_ = false;
   std::array<bool, 2> modifying_{};
   std::array<drivers::JointSample, 2> out_{};

@@ -139,29 +139,30 @@ Trace read_trace(const std::string& path) {
   return t;
 }
 
-/// The sent set points keep the joint limits but on the tick at the end of the task where the
-/// arm's set point passes from the law back to the controller's reference (the state machine
-/// idles): there the set point steps to the reference in one tick. At most one tick's worth
-/// (seven joints) of violations per arm, never of a position, and the first at that tick.
-void expect_limits_kept_but_at_handback(const nlohmann::json& j, const Trace& t) {
+/// The sent set points and the controller's reference keep every joint limit, including the
+/// end of the task, where the law stops and the control stage hands the arm back to the
+/// controller's reference (docs/safety.md): no sample outside the limits, and no set point
+/// that steps by more than the velocity limit allows in one tick.
+void expect_limits_kept(const nlohmann::json& j, const Trace& t) {
+  EXPECT_EQ(j["joint_limit_violations"], 0);
   for (const auto& [k, arm] : {std::pair{"l", "left"}, std::pair{"r", "right"}}) {
     const auto& v = j["joint_limit_violation_detail"]["sent"][arm];
-    EXPECT_EQ(v["position"], 0) << arm;
-    EXPECT_LE(v["velocity"].get<int>(), 7) << arm;
-    EXPECT_LE(v["acceleration"].get<int>(), 7) << arm;
+    EXPECT_EQ(v["position"].get<int>() + v["velocity"].get<int>() + v["acceleration"].get<int>(), 0)
+        << arm;
     const auto& ref = j["joint_limit_violation_detail"]["reference"][arm];
     EXPECT_EQ(
         ref["position"].get<int>() + ref["velocity"].get<int>() + ref["acceleration"].get<int>(), 0)
         << arm;
-    const auto& first = j["joint_limit_violation_detail"]["first_s"][arm];
-    if (first.is_null()) continue;
-    const std::size_t mod = t.col(std::string("modified_") + k);
-    std::string handback;
-    for (std::size_t r = 1; r < t.rows.size() && handback.empty(); ++r) {
-      if (t.rows[r - 1][mod] == "1" && t.rows[r][mod] == "0") handback = t.rows[r][0];
+    EXPECT_TRUE(j["joint_limit_violation_detail"]["first_s"][arm].is_null()) << arm;
+    double max_step = 0.0;
+    for (int jn = 1; jn <= 7; ++jn) {
+      const std::size_t c = t.col(std::string("q_") + k + std::to_string(jn));
+      for (std::size_t r = 1; r < t.rows.size(); ++r)
+        max_step =
+            std::max(max_step, std::abs(std::stod(t.rows[r][c]) - std::stod(t.rows[r - 1][c])));
     }
-    ASSERT_FALSE(handback.empty()) << arm;
-    EXPECT_NEAR(first.get<double>(), std::stod(handback), 1e-9) << arm;
+    // The fastest joint of the model moves at most a few rad/s: 0.05 rad in 4 ms is 12.5 rad/s.
+    EXPECT_LT(max_step, 0.05) << arm << ": a set point jumped by " << max_step << " rad";
   }
 }
 
@@ -215,7 +216,7 @@ TEST(Scenario, EmptyCellCompletesAndNeverRelaxes) {
   // hard coordinates follow the reference to the joint stream's quantisation
   EXPECT_EQ(j["nominal_completion_time_s"], j["completion_time_s"]);
   EXPECT_LT(j["hard_constraint_max_error"]["max"].get<double>(), 1e-3);
-  expect_limits_kept_but_at_handback(j, read_trace(out_dir("empty") + "/trace.csv"));
+  expect_limits_kept(j, read_trace(out_dir("empty") + "/trace.csv"));
   EXPECT_EQ(j["safe_stops"], 0);
   for (const char* arm : {"left", "right"}) {
     for (const char* c : {"null", "soft", "skill"})
@@ -281,7 +282,7 @@ TEST(Scenario, DefaultRelaxesSuspendsAndCompletes) {
   EXPECT_EQ(j["safe_stops"], 0);
   // the hard coordinates (rx ry of the dual-arm skill) follow the reference
   EXPECT_LT(j["hard_constraint_max_error"]["max"].get<double>(), 1e-3);
-  expect_limits_kept_but_at_handback(j, read_trace(out_dir("default") + "/trace.csv"));
+  expect_limits_kept(j, read_trace(out_dir("default") + "/trace.csv"));
   // the law evades by self-motion and by the soft coordinates; nothing is done in the
   // null space alone without the law making the set point
   EXPECT_GT(j["relaxed_cycles"]["left"]["null"].get<int>(), 0);
@@ -318,7 +319,7 @@ TEST(Scenario, StandingPersonSuspendsThenTheTaskResumes) {
   EXPECT_GE(j["suspensions"].get<int>(), 1);
   EXPECT_EQ(j["resumptions"], j["suspensions"]);
   EXPECT_GT(j["max_danger"]["left"].get<double>(), 3.0);
-  expect_limits_kept_but_at_handback(j, read_trace(out_dir("standing") + "/trace.csv"));
+  expect_limits_kept(j, read_trace(out_dir("standing") + "/trace.csv"));
   // The hard orientation of the dual-arm skill is not held here (docs/scenarios.md: about
   // 2.7 rad at most), so no bound on hard_constraint_max_error is asserted; it is reported.
   EXPECT_GE(j["hard_constraint_max_error"]["max"].get<double>(),
