@@ -5,6 +5,8 @@
 // scenario gives the same outputs, byte for byte.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <string>
 
 #include "scenario/scenario_file.hpp"
@@ -21,5 +23,9 @@ RunSummary run_lockstep(const Scenario& s, const std::string& out_dir);
 /// The skills of both programs with their start and end times, the suspensions and
 /// resumptions, and the completion time, from the emulated IRC5's run events.
 void collect_skills(const sim::Irc5Runtime& rt, RunSummary& sum);
+
+/// @rt_safe The IRC5's skill in force per arm (1-based, 0: none), updated from its run events
+/// after index `seen` (advanced).
+void follow_skills(const sim::Irc5Runtime& rt, std::size_t& seen, std::array<int, 2>& skill);
 
 }  // namespace tcss::scenario

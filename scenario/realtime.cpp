@@ -272,8 +272,21 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   RunSummary sum;
   sum.scenario = s.name;
   sum.law = to_string(s.law);
+  sum.mode = "realtime";
+  sum.bus = hal::to_string(opt.transport);
   sum.anyone = !s.people.people.empty();
   sum.min_distance_m = std::numeric_limits<double>::infinity();
+  // The world's view of each tick goes through the same accumulator as in lockstep (distances,
+  // hard-coordinate errors, joint limits of the set points the axes computer received). The
+  // firmware's own records stay in its process: the record handed over is empty, and the
+  // firmware's figures replace what depends on it after the run.
+  SummaryAccumulator acc(world.placed_robot(), control::CsmThresholds{},
+                         static_cast<double>(kPeriodNs) * 1e-9, sum);
+  const firmware::CycleRecord no_record{};
+  TickInput in;
+  in.record = &no_record;
+  std::size_t events_seen = 0;
+  const sim::Irc5Runtime& irc5 = world.irc5();
 
   hal::MonotonicClock clock;
   hal::PeriodicTimer timer(clock, kPeriodNs, 1'000'000, 3);
@@ -289,15 +302,35 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
     world.before_tick(clock.now_ns(), t_s);
     if (!tick.catch_up) (void)clock.sleep_until_ns(tick.t_due_ns + kAxesOffsetNs);
     world.after_tick(clock.now_ns());
+    in.t_s = t_s;
+    in.have_sent = world.commanded_pose(in.q_sent, in.qd_sent);
+    follow_skills(irc5, events_seen, in.skill_number);
+    for (int a = 0; a < 2; ++a) {
+      const auto ai = static_cast<std::size_t>(a);
+      in.q_ref[ai] = world.reference_q(a);
+      in.qd_ref[ai] = world.reference_qd(a);
+      // The IRC5's skill in force stands for the firmware's (they agree over the protocol).
+      const sim::Program* p = irc5.program(a);
+      const int n = in.skill_number[ai];
+      in.skill_active[ai] = p != nullptr && n > 0 && n <= static_cast<int>(p->skills.size());
+      in.classes[ai].fill(control::ConstraintClass::kNull);
+      if (in.skill_active[ai]) {
+        const auto& cls = p->skills[static_cast<std::size_t>(n - 1)].types.cls;
+        for (std::size_t i = 0; i < cls.size(); ++i)
+          in.classes[ai][i] = static_cast<control::ConstraintClass>(cls[i]);
+      }
+    }
+    in.suspended = irc5.suspended();
+    in.min_distance_m =
+        in.have_sent ? world.min_distance(in.q_sent) : std::numeric_limits<double>::infinity();
+    (void)acc.add_tick(in);
     TraceRow row;
     row.t_s = t_s;
-    row.suspended = world.irc5().suspended();
+    row.suspended = in.suspended;
     row.catch_up = tick.catch_up;
-    const bool have = world.commanded_pose(row.q, row.qd);
-    if (have && world.state().person_count > 0) {
-      row.dist = world.min_distance(row.q);
-      sum.min_distance_m = std::min(sum.min_distance_m, row.dist);
-    }
+    row.q = in.q_sent;
+    row.qd = in.qd_sent;
+    row.dist = in.min_distance_m;
     trace.push_back(row);
     if (!world.running()) ++settle;
     if ((tick.index & 63u) == 0 && !child.alive()) {
@@ -316,13 +349,13 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
                           "during the run: ") +
                       tail_of(fw_log);
   if (!sum.anyone) sum.min_distance_m = 0.0;
-  collect_skills(world.irc5(), sum);
+  collect_skills(irc5, sum);
 
   // The firmware's own figures.
   nlohmann::json fwsum;
   {
-    std::ifstream in(fw_dir / "summary.json");
-    if (in) fwsum = nlohmann::json::parse(in, nullptr, false);
+    std::ifstream fin(fw_dir / "summary.json");
+    if (fin) fwsum = nlohmann::json::parse(fin, nullptr, false);
   }
   if (fwsum.is_object() && fwsum.contains("control") && fwsum.contains("sensing")) {
     sum.deadline_misses = fwsum.value("deadline_misses", std::uint64_t{0});
@@ -335,6 +368,8 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
         sum.modified_ticks[a] = c["modified_ticks"][a].get<std::int64_t>();
         sum.forced_danger_ticks[a] = sens["max_danger_ticks"][a].get<std::int64_t>();
       }
+      sum.qp_relaxed_ticks = c["qp_relaxed_ticks"].get<std::int64_t>();
+      sum.qp_fallback_ticks = c["qp_fallback_ticks"].get<std::int64_t>();
       for (const auto& f : fwsum["faults"]) {
         for (int b = 0; b < firmware::kFaultCount; ++b) {
           if (f.value("fault", std::string()) == firmware::fault_name(b))
@@ -349,8 +384,6 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   fs::rename(fw_dir / "frames.log", dir / "frames.log", ec);
   write_trace(dir / "trace.csv", trace);
 
-  sum.mode = "realtime";
-  sum.bus = hal::to_string(opt.transport);
   nlohmann::ordered_json j = summary_json(sum, s);
   j["buses"] = {opt.buses[0], opt.buses[1], opt.buses[2]};
   j["world"] = {{"late_wakeups", timer.stats().late_wakeups},
@@ -359,9 +392,27 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
                 {"max_wakeup_latency_us", static_cast<double>(timer.stats().max_latency_ns) / 1e3},
                 {"rt_warnings", rep.warnings}};
   j["firmware_exit"] = fw_exit;
+  // What only the firmware's per-tick records hold: not known here.
+  j["relaxed_cycles"] = nullptr;
+  j["max_exec_at_s"] = nullptr;
   if (fwsum.is_object()) {
     j["max_exec_us"] = fwsum.value("max_exec_us", 0.0);
-    j["frames"] = fwsum["frames"];
+    // Per bus, the frames of the firmware's log: what it received and sent there.
+    nlohmann::ordered_json frames;
+    std::uint64_t logged = 0;
+    for (const char* b : {"sensor", "controller", "axes"}) {
+      const std::uint64_t n = fwsum["frames"][b].value("rx", std::uint64_t{0}) +
+                              fwsum["frames"][b].value("tx", std::uint64_t{0});
+      frames[b] = n;
+      logged += n;
+    }
+    j["frames"] = frames;
+    j["frames_logged"] = fwsum["log"].value("frames_written", logged);
+    // Every latched fault holds the arms (docs/safety.md); the hold ticks are the firmware's.
+    const auto latches = static_cast<std::int64_t>(fwsum["faults"].size());
+    j["safe_stops"] = latches;
+    j["safe_stop_detail"] = {{"fault_latches", latches},
+                             {"hold_cycles", fwsum.value("hold_cycles", std::uint64_t{0})}};
     j["firmware"] = fwsum;
   }
   std::ofstream o(dir / "summary.json");

@@ -54,6 +54,7 @@ World::World(const Scenario& s, const WorldBuses& buses) : s_(s), buses_(buses) 
   }
   boards_ = std::make_unique<sim::SimulatedBoards>(placed_, sim::SpotModelParams{}, s.seed);
   sim::add_cell_fixtures(cell_, world_);
+  people_ = s.people;
 }
 
 void World::start(std::int64_t t0_ns) noexcept {
@@ -77,10 +78,17 @@ bool World::commanded_pose(std::array<control::JointVec, 2>& q,
 
 void World::before_tick(std::int64_t now_ns, double t_s) noexcept {
   if (rt_->state() == sim::RunState::kRunning) (void)rt_->tick();
+  if (rt_->suspended() && !was_suspended_)
+    (void)people_.trigger(sim::LeaveTrigger::kSuspension, t_s);
+  was_suspended_ = rt_->suspended();
   for (int arm = 0; arm < 2; ++arm) {
     drivers::JointSample js;
     if (drivers::make_joint_sample(rt_->q_ref(arm).data(), rt_->qd_ref(arm).data(), seq_, 0, js) ==
         drivers::CodecStatus::kOk) {
+      for (int j = 0; j < control::kJoints; ++j) {
+        ref_q_[static_cast<std::size_t>(arm)](j) = js.q_rad(j);
+        ref_qd_[static_cast<std::size_t>(arm)](j) = js.qdot_rad_s(j);
+      }
       (void)sim::send_joint_frame(*buses_.controller,
                                   arm == 0 ? ctl::kSetpointLeftId : ctl::kSetpointRightId,
                                   arm == 0 ? ctl::kSetpointLeftDataId : ctl::kSetpointRightDataId,
@@ -90,7 +98,7 @@ void World::before_tick(std::int64_t now_ns, double t_s) noexcept {
   std::array<control::JointVec, 2> q{};
   std::array<control::JointVec, 2> qd{};
   const bool have = commanded_pose(q, qd);
-  s_.people.world_at(t_s, world_);
+  people_.world_at(t_s, world_);
   boards_->set_measuring(have);
   (void)boards_->step(now_ns, q, world_, *buses_.sensor);
 }

@@ -19,6 +19,7 @@
 #include "sim/irc5_can_channels.hpp"
 #include "sim/irc5_routed_channels.hpp"
 #include "sim/irc5_runtime.hpp"
+#include "sim/people.hpp"
 #include "sim/simulated_boards.hpp"
 
 namespace tcss::scenario {
@@ -42,8 +43,9 @@ class World {
   void start(std::int64_t t0_ns) noexcept;
 
   /// @rt_safe Before the firmware's tick: the IRC5 runs one 4 ms motion tick and sends both
-  /// arms' set points; the people move to t_s; the boards measure at now_ns against the arms
-  /// at their last commanded pose.
+  /// arms' set points; people waiting for a suspension start leaving when the IRC5 stops the
+  /// path; the people move to t_s; the boards measure at now_ns against the arms at their last
+  /// commanded pose.
   void before_tick(std::int64_t now_ns, double t_s) noexcept;
 
   /// @rt_safe After the firmware's tick: the axes computer takes the set points that arrived
@@ -58,6 +60,14 @@ class World {
   /// @rt_safe Smallest surface distance between any person capsule and any link capsule of
   /// the arms at `q`; infinity with nobody in the cell.
   [[nodiscard]] double min_distance(const std::array<control::JointVec, 2>& q) const noexcept;
+
+  /// The IRC5's set point of `arm` this tick as the firmware receives it (quantised).
+  [[nodiscard]] const control::JointVec& reference_q(int arm) const noexcept {
+    return ref_q_[static_cast<std::size_t>(arm)];
+  }
+  [[nodiscard]] const control::JointVec& reference_qd(int arm) const noexcept {
+    return ref_qd_[static_cast<std::size_t>(arm)];
+  }
 
   [[nodiscard]] const sim::Irc5Runtime& irc5() const noexcept { return *rt_; }
   [[nodiscard]] const control::RobotModel& placed_robot() const noexcept { return placed_; }
@@ -77,6 +87,10 @@ class World {
   sim::EmulatedAxesComputer axes_computer_{sim::default_axes_limits()};
   std::unique_ptr<sim::SimulatedBoards> boards_;
   sim::WorldState world_;
+  sim::PeopleScript people_;  ///< the scenario's, with the run state of their triggers
+  bool was_suspended_ = false;
+  std::array<control::JointVec, 2> ref_q_{control::JointVec::Zero(), control::JointVec::Zero()};
+  std::array<control::JointVec, 2> ref_qd_{control::JointVec::Zero(), control::JointVec::Zero()};
   std::array<std::uint8_t, 2> counter_{0, 0};
   std::uint32_t seq_ = 0;
 };

@@ -15,11 +15,12 @@ trap cleanup EXIT
 
 "$BIN" --mode lockstep --no-baselines --quiet --out "$OUT/lockstep" "$SRC/scenarios/default.toml"
 set +e
-# This shared machine stalls whole processes for up to ~17 ms (docs/timing.md), longer than the
-# firmware's 14 ms lost-stream timeout for a real-time target; the run uses 60 ms so that a
-# stall of the world is not a lost controller.
+# This shared machine stalls whole processes for up to ~17 ms (docs/timing.md), and longer while
+# other tests build or run beside this one: longer than the firmware's 14 ms lost-stream timeout
+# for a real-time target. The run uses 50 / 200 ms so that a stall of the world is not a lost
+# controller; the firmware's faults are printed either way.
 "$BIN" --mode realtime --transport sim --buses "$tag-s,$tag-c,$tag-a" --no-baselines \
-  --firmware-args "--stale-after-ms 20 --lost-after-ms 60" \
+  --firmware-args "--stale-after-ms 50 --lost-after-ms 200" \
   --out "$OUT/realtime" "$SRC/scenarios/default.toml"
 rc=$?
 set -e
@@ -48,7 +49,7 @@ for arm in ("left", "right"):
 if rt["firmware"]["faults"]:
     problems.append(f"firmware faults {[f['fault'] for f in rt['firmware']['faults']]}")
 frames = rt["frames"]
-if min(frames[b]["rx"] + frames[b]["tx"] for b in ("sensor", "controller", "axes")) == 0:
+if min(frames[b] for b in ("sensor", "controller", "axes")) == 0:
     problems.append(f"a bus carried nothing: {frames}")
 print(f"lockstep: completed in {ls['completion_time_s']} s, {ls['suspensions']} suspension(s), "
       f"min distance {ls['min_distance_m']:.3f} m")
@@ -59,6 +60,9 @@ for arm in ("left", "right"):
     for a, b in zip(ls["skills"][arm], rt["skills"][arm]):
         print(f"  {arm} skill {a['skill']} {a['const_type']}: lockstep {a['start_s']}-{a['end_s']} s, "
               f"realtime {b['start_s']}-{b['end_s']} s")
+fw = rt["firmware"]
+print(f"firmware: faults {fw['faults']}, late wake-ups {fw['late_wakeups']}, max wake-up latency "
+      f"{fw['max_wakeup_latency_us']} us, world max {rt['world']['max_wakeup_latency_us']} us")
 if problems:
     print("FAIL: " + "; ".join(problems))
     sys.exit(1)
