@@ -8,9 +8,13 @@
 
 #include <cmath>
 #include <cstdint>
+#include <fstream>
 #include <initializer_list>
+#include <sstream>
 #include <string>
 #include <utility>
+
+#include "control/robot_model.hpp"
 
 namespace tcss::control::toml_fields {
 
@@ -19,6 +23,31 @@ struct FieldError {
   std::uint32_t column = 0;
   std::string sentence;
 };
+
+/// The result of a reader that caught `f`: kInvalid at f's line and column.
+inline void to_result(const FieldError& f, ModelLoadResult& r) {
+  r.status = ModelLoadStatus::kInvalid;
+  r.line = f.line;
+  r.column = f.column;
+  r.sentence = f.sentence;
+}
+
+/// Reads the whole file at `path` into `text`. When it cannot be opened, returns false with `r`
+/// saying so ("cannot open the <what>; check the path").
+inline bool read_file(const std::string& path, const char* what, std::string& text,
+                      ModelLoadResult& r) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    r.status = ModelLoadStatus::kFileUnreadable;
+    r.file = path;
+    r.sentence = std::string("cannot open the ") + what + "; check the path";
+    return false;
+  }
+  std::ostringstream all;
+  all << in.rdbuf();
+  text = all.str();
+  return true;
+}
 
 [[noreturn]] inline void fail(const toml::source_region& where, std::string sentence) {
   throw FieldError{where.begin.line, where.begin.column, std::move(sentence)};

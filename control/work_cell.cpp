@@ -5,9 +5,7 @@
 #include <toml++/toml.h>
 
 #include <cmath>
-#include <fstream>
 #include <initializer_list>
-#include <sstream>
 #include <utility>
 
 #include "control/toml_fields.hpp"
@@ -151,10 +149,7 @@ ModelLoadResult parse_text(std::string_view text, const std::string& source, Wor
     parse_root(root, c);
     out = std::move(c);
   } catch (const toml_fields::FieldError& f) {
-    r.status = ModelLoadStatus::kInvalid;
-    r.line = f.line;
-    r.column = f.column;
-    r.sentence = f.sentence;
+    toml_fields::to_result(f, r);
   } catch (...) {
     r.status = ModelLoadStatus::kInvalid;
     r.sentence = "unexpected failure while reading the work cell";
@@ -170,17 +165,10 @@ ModelLoadResult load_work_cell_string(std::string_view toml_text, const std::str
 }
 
 ModelLoadResult load_work_cell_file(const std::string& path, WorkCellConfig& out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    ModelLoadResult r;
-    r.status = ModelLoadStatus::kFileUnreadable;
-    r.file = path;
-    r.sentence = "cannot open the work-cell file; check the path";
-    return r;
-  }
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_text(text.str(), path, out);
+  ModelLoadResult r;
+  std::string text;
+  if (!toml_fields::read_file(path, "work-cell file", text, r)) return r;
+  return parse_text(text, path, out);
 }
 
 void apply_robot_base(const Eigen::Isometry3d& T_world_robot, RobotModel& model) noexcept {

@@ -6,8 +6,6 @@
 #include "control/toml_fields.hpp"
 
 #include <algorithm>
-#include <fstream>
-#include <sstream>
 
 namespace tcss::firmware {
 
@@ -157,10 +155,7 @@ control::ModelLoadResult load(std::string_view text, const std::string& source, 
     }
     out = s;
   } catch (const control::toml_fields::FieldError& f) {
-    r.status = control::ModelLoadStatus::kInvalid;
-    r.line = f.line;
-    r.column = f.column;
-    r.sentence = f.sentence;
+    control::toml_fields::to_result(f, r);
   } catch (...) {
     r.status = control::ModelLoadStatus::kInvalid;
     r.sentence = "unexpected failure while reading the limits";
@@ -181,17 +176,10 @@ control::ModelLoadResult load_skill_limits_section(std::string_view text, const 
 }
 
 control::ModelLoadResult load_skill_limits_file(const std::string& path, SkillLimits& out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    control::ModelLoadResult r;
-    r.status = control::ModelLoadStatus::kFileUnreadable;
-    r.file = path;
-    r.sentence = "cannot open the limits file; check the path";
-    return r;
-  }
-  std::ostringstream text;
-  text << in.rdbuf();
-  return load_skill_limits_string(text.str(), path, out);
+  control::ModelLoadResult r;
+  std::string text;
+  if (!control::toml_fields::read_file(path, "limits file", text, r)) return r;
+  return load_skill_limits_string(text, path, out);
 }
 
 }  // namespace tcss::firmware

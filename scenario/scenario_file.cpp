@@ -200,10 +200,7 @@ control::ModelLoadResult load_scenario_string(std::string_view text_in, const st
     if (!lr.ok()) return lr;
     out = std::move(s);
   } catch (const control::toml_fields::FieldError& f) {
-    r.status = control::ModelLoadStatus::kInvalid;
-    r.line = f.line;
-    r.column = f.column;
-    r.sentence = f.sentence;
+    control::toml_fields::to_result(f, r);
   } catch (...) {
     r.status = control::ModelLoadStatus::kInvalid;
     r.sentence = "unexpected failure while reading the scenario file";

@@ -5,8 +5,6 @@
 #include "control/toml_fields.hpp"
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 namespace tcss::sim {
 
@@ -255,10 +253,7 @@ control::ModelLoadResult load_people(std::string_view text, const std::string& s
     }
     out = std::move(s);
   } catch (const control::toml_fields::FieldError& f) {
-    r.status = control::ModelLoadStatus::kInvalid;
-    r.line = f.line;
-    r.column = f.column;
-    r.sentence = f.sentence;
+    control::toml_fields::to_result(f, r);
   } catch (...) {
     r.status = control::ModelLoadStatus::kInvalid;
     r.sentence = "unexpected failure while reading the people file";
@@ -279,17 +274,10 @@ control::ModelLoadResult load_people_section(std::string_view text, const std::s
 }
 
 control::ModelLoadResult load_people_file(const std::string& path, PeopleScript& out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    control::ModelLoadResult r;
-    r.status = control::ModelLoadStatus::kFileUnreadable;
-    r.file = path;
-    r.sentence = "cannot open the people file; check the path";
-    return r;
-  }
-  std::ostringstream text;
-  text << in.rdbuf();
-  return load_people_string(text.str(), path, out);
+  control::ModelLoadResult r;
+  std::string text;
+  if (!control::toml_fields::read_file(path, "people file", text, r)) return r;
+  return load_people_string(text, path, out);
 }
 
 }  // namespace tcss::sim
