@@ -32,10 +32,16 @@ foreach(src IN LISTS TCSS_SCRIPT_TESTS)
   add_test(NAME ${name} COMMAND bash ${src} ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
   set_tests_properties(${name} PROPERTIES LABELS script TIMEOUT 900)
 endforeach()
-# The jitter report loads the machine (stress-ng) and measures latency: it runs alone.
-if(TEST jitter_test)
-  set_tests_properties(jitter_test PROPERTIES RUN_SERIAL TRUE)
-endif()
+# Tests whose processes run on real 4 ms wall-clock cycles (SCHED_FIFO where permitted) run
+# alone: two of them side by side on a 2-core machine starve each other's peers (a sensor
+# board silent past 120 ms is a stale board, a protocol answer late past the poll timeout a
+# fault), and the jitter report loads the machine (stress-ng) and measures latency.
+foreach(name jitter_test protocol_sim_test scenario_realtime_test integration_sim_test
+             sensor_fault_sim_test irc5_run_test replay_cli_test)
+  if(TEST ${name})
+    set_tests_properties(${name} PROPERTIES RUN_SERIAL TRUE)
+  endif()
+endforeach()
 add_subdirectory(vm)
 
 # Small helper executables the script tests drive (build/bin/<name>), one per tests/tools/*.cpp.
