@@ -2,6 +2,7 @@
 
 #include <ccd/ccd.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace tcss::control {
@@ -48,6 +49,34 @@ void support_box(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) {
   from_vec(b->T_world_box * corner, out);
 }
 
+Vec3 closest_on_segment(const Vec3& p, const Vec3& a, const Vec3& b) noexcept {
+  const Vec3 ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double s = len2 < 1e-18 ? 0.0 : std::clamp((p - a).dot(ab) / len2, 0.0, 1.0);
+  return a + s * ab;
+}
+
+// Whether a beam from `spot` along `dir` gets nearer a convex body than the spot is: the body is
+// the set of points within `radius` of a core whose point nearest the spot is `core_nearest`.
+// The distance to a convex body is convex along a line, so a beam that starts out not
+// approaching it never does. A spot inside the body (its own shell) cannot be blocked by it.
+bool heads_into(const Vec3& spot, const Vec3& dir, const Vec3& core_nearest,
+                double radius) noexcept {
+  const Vec3 away = spot - core_nearest;
+  const double d = away.norm();
+  if (d <= radius) return false;
+  return dir.dot(away) < 0.0;
+}
+
+bool intersects(const CapsuleShape& probe, const void* body, ccd_support_fn support) noexcept {
+  ccd_t ccd;
+  CCD_INIT(&ccd);
+  ccd.support1 = support_capsule;
+  ccd.support2 = support;
+  ccd.max_iterations = 64;
+  return ccdGJKIntersect(&probe, body, &ccd) != 0;
+}
+
 bool intersects(const SphereShape& s, const void* body, ccd_support_fn support) noexcept {
   ccd_t ccd;
   CCD_INIT(&ccd);
@@ -77,6 +106,37 @@ PointVerdict classify_point(const Vec3& r_o_m, const std::array<ArmKinematics, k
     const FixtureBox& box = cell.boxes[static_cast<std::size_t>(i)];
     const double bound = box.half_extents_m.norm() + probe.r;
     if ((r_o_m - box.T_world_box.translation()).squaredNorm() > bound * bound) continue;
+    if (intersects(probe, &box, support_box)) return PointVerdict::kFixture;
+  }
+  return PointVerdict::kUnknownObstacle;
+}
+
+PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m,
+                           const std::array<ArmKinematics, kArms>& arms, const WorkCell& cell,
+                           double tolerance_m) noexcept {
+  const CapsuleShape probe{spot_m, end_m, tolerance_m > 0.0 ? tolerance_m : 1e-6};
+  const Vec3 dir = end_m - spot_m;
+  const Vec3 mid = 0.5 * (spot_m + end_m);
+  const double half = 0.5 * (end_m - spot_m).norm() + probe.r;
+  for (const ArmKinematics& arm : arms) {
+    for (const LinkSegment& l : arm.links) {
+      if (!heads_into(spot_m, dir, closest_on_segment(spot_m, l.r_start_m, l.r_end_m), l.radius_m))
+        continue;
+      const Vec3 lmid = 0.5 * (l.r_start_m + l.r_end_m);
+      const double bound = 0.5 * (l.r_end_m - l.r_start_m).norm() + l.radius_m + half;
+      if ((mid - lmid).squaredNorm() > bound * bound) continue;
+      const CapsuleShape cap{l.r_start_m, l.r_end_m, l.radius_m};
+      if (intersects(probe, &cap, support_capsule)) return PointVerdict::kOwnArm;
+    }
+  }
+  for (int i = 0; i < cell.box_count && i < kMaxFixtures; ++i) {
+    const FixtureBox& box = cell.boxes[static_cast<std::size_t>(i)];
+    const Vec3 local = box.T_world_box.inverse() * spot_m;
+    const Vec3 nearest =
+        box.T_world_box * local.cwiseMax(-box.half_extents_m).cwiseMin(box.half_extents_m);
+    if (!heads_into(spot_m, dir, nearest, 0.0)) continue;
+    const double bound = box.half_extents_m.norm() + half;
+    if ((mid - box.T_world_box.translation()).squaredNorm() > bound * bound) continue;
     if (intersects(probe, &box, support_box)) return PointVerdict::kFixture;
   }
   return PointVerdict::kUnknownObstacle;

@@ -43,4 +43,14 @@ enum class PointVerdict : std::uint8_t {
                                           const std::array<ArmKinematics, kArms>& arms,
                                           const WorkCell& cell, double tolerance_m) noexcept;
 
+/// @rt_safe Classifies a "too close" reading (thesis, section 5.1: under the Sharp's minimum
+/// range its output is ambiguous): the obstacle lies somewhere on the beam between the spot at
+/// `spot_m` and `end_m` (the minimum range along the beam). The reading is explained when that
+/// segment, widened by `tolerance_m`, meets a known body: the beam is blocked there by the other
+/// arm, another link or a fixture. Bodies that contain the spot itself (the shell it is mounted
+/// on) cannot block its beam and are not considered, as the simulated boards do.
+[[nodiscard]] PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m,
+                                         const std::array<ArmKinematics, kArms>& arms,
+                                         const WorkCell& cell, double tolerance_m) noexcept;
+
 }  // namespace tcss::control

@@ -72,7 +72,14 @@ void SensingStage::process(const ir::IrBoardsRx& rx,
     // eqs. (5.22)-(5.23): p_k = [0 0 d_k 1]^T, r_o = T_w^R T_DH,i^R T_k^DH,i p_k.
     const control::Vec3 r_o = control::reconstruct_obstacle(
         Eigen::Matrix4d::Identity(), T_link.matrix(), spot.T_link_spot.matrix(), d_m);
-    const control::PointVerdict v = control::classify_point(r_o, arms, cell_, tolerance_m_);
+    // A "too close" reading puts the obstacle anywhere on the first 8 cm of the beam: it is
+    // explained when a known body blocks that stretch (classify_beam); otherwise the obstacle
+    // is taken at 8 cm, as a measured reading.
+    const control::PointVerdict v =
+        tr.r.distance == ir::kTooClose
+            ? control::classify_beam(T_link * spot.T_link_spot.translation(), r_o, arms, cell_,
+                                     tolerance_m_)
+            : control::classify_point(r_o, arms, cell_, tolerance_m_);
     if (v == control::PointVerdict::kOwnArm) {
       ++out.own_arm;
       continue;

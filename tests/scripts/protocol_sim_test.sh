@@ -9,16 +9,17 @@ set -euo pipefail
 src=$1; build=$2; bin=$build/bin
 work=$(mktemp -d); trap 'rm -rf "$work"; for b in s c a; do rm -f /dev/shm/tcss-bus-pt$$-$b; done' EXIT
 sensor=pt$$-s controller=pt$$-c axes=pt$$-a
-"$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 16 > "$work/axes.out" 2>&1 &
+"$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 120 > "$work/axes.out" 2>&1 &
 axes_pid=$!
-"$bin/tcss-sim-boards" --transport sim --iface $sensor --axes-bus $axes --duration-s 16 \
+"$bin/tcss-sim-boards" --transport sim --iface $sensor --axes-bus $axes --duration-s 120 \
   --cell "$src/config/cell/default.toml" --robot "$src/config/robot/yumi.toml" \
   > "$work/boards.out" 2>&1 &
 boards_pid=$!
-# Wide stream timeouts: a stalled shared machine must not turn this into a test of the
+# The peers outlive the task (they are stopped when tcss-irc5 is done): a slowed task must
+# not lose its protocol partner mid-skill. Wide stream timeouts: a stalled shared machine must not turn this into a test of the
 # safety reaction (tested on the fake clock).
 "$bin/tcss-firmware" --transport sim --sensor-bus $sensor --controller-bus $controller \
-  --axes-bus $axes --duration-s 15 --stale-after-ms 500 --lost-after-ms 2000 \
+  --axes-bus $axes --duration-s 120 --stale-after-ms 500 --lost-after-ms 2000 \
   --board-stale-after-ms 1000 --board-lost-after-ms 5000 --out "$work/fw" \
   --robot "$src/config/robot/yumi.toml" --cell "$src/config/cell/default.toml" \
   --ready-file "$work/fw.ready" > "$work/fw.out" 2>&1 &
@@ -28,6 +29,7 @@ for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
 sleep 0.5  # the boards' first frames: no sensor board is stale when the task starts
 rc=0
 "$bin/tcss-irc5" --run "$src/tasks/estop_button.mod" --channels can --transport sim \
+  --duration-s 90 \
   --robot "$src/config/robot/yumi.toml" \
   --iface $controller > "$work/irc5.out" 2>&1 || rc=$?
 kill -TERM $fw_pid 2>/dev/null || true

@@ -93,12 +93,64 @@ TEST_F(Filter, VerdictAgreesWithExactDistancesOutsideAThinBand) {
   EXPECT_GT(kept, 1000);
 }
 
+// A "too close" reading (under the Sharp's 8 cm minimum) is explained by a known body on the
+// first 8 cm of the beam, not by the point at 8 cm: the other arm 5 cm in front of a spot must
+// not become a person 3 cm behind that arm's surface.
+TEST_F(Filter, ATooCloseBeamBlockedByAnotherLinkIsExplained) {
+  const LinkSegment& l = arms[1].links[3];
+  const Vec3 mid = 0.5 * (l.r_start_m + l.r_end_m);
+  const Vec3 axis = (l.r_end_m - l.r_start_m).normalized();
+  const Vec3 n = axis.unitOrthogonal();
+  const Vec3 e = axis.cross(n);
+  // A spot 5 mm off the link's surface; beams at growing angles from the link's normal: those
+  // that graze through the link and end, 8 cm out, clear of every body by more than the
+  // tolerance are kept by the point test and explained by the beam test.
+  const Vec3 spot = mid + (l.radius_m + 0.005) * n;
+  ASSERT_GT(exact_arm_distance(spot), 0.004);
+  int checked = 0;
+  for (int i = 0; i < 900; ++i) {
+    const double ang = i * M_PI / 1800.0;
+    const Vec3 dir = -std::cos(ang) * n + std::sin(ang) * e;
+    const Vec3 end = spot + 0.08 * dir;
+    bool through = false;
+    for (int k = 0; k <= 100; ++k)
+      through |= exact_arm_distance(spot + 0.0008 * k * dir) < -0.001;
+    if (!through || exact_arm_distance(end) < 0.012 ||
+        exact_box_distance(cell.boxes[0], end) < 0.012)
+      continue;
+    ++checked;
+    EXPECT_EQ(classify_point(end, arms, cell, 0.01), PointVerdict::kUnknownObstacle) << i;
+    EXPECT_EQ(classify_beam(spot, end, arms, cell, 0.01), PointVerdict::kOwnArm) << i;
+  }
+  EXPECT_GT(checked, 0);
+  // Looking away from the link, nothing blocks the beam: a person within 8 cm, kept.
+  EXPECT_EQ(classify_beam(spot, spot + 0.08 * n, arms, cell, 0.01), PointVerdict::kUnknownObstacle);
+}
+
+TEST_F(Filter, ATooCloseBeamIgnoresTheShellItIsMountedOn) {
+  // A spot on the surface of link 3 of the left arm, looking outwards into free space.
+  const LinkSegment& l = arms[0].links[3];
+  const Vec3 mid = 0.5 * (l.r_start_m + l.r_end_m);
+  const Vec3 n = (l.r_end_m - l.r_start_m).unitOrthogonal();
+  const Vec3 spot = mid + l.radius_m * n;
+  const Vec3 end = spot + 0.08 * n;
+  if (exact_arm_distance(end) > 0.05 && exact_box_distance(cell.boxes[0], end) > 0.05) {
+    EXPECT_EQ(classify_beam(spot, end, arms, cell, 0.03), PointVerdict::kUnknownObstacle);
+  }
+  // Looking down at the table 5 cm below: blocked by the fixture.
+  const Vec3 above(0.45, 0.3, -0.03 + 0.05);
+  EXPECT_EQ(classify_beam(above, above - Vec3(0, 0, 0.08), arms, cell, 0.01),
+            PointVerdict::kFixture);
+}
+
 TEST_F(Filter, ClassifyingAllocatesNothing) {
   const tcss::test::AllocCounter counter;
   int n = 0;
   for (int i = 0; i < 96; ++i) {
     n += classify_point({0.1 + 0.005 * i, 0.0, 0.3}, arms, cell, 0.03) ==
          PointVerdict::kUnknownObstacle;
+    n += classify_beam({0.1 + 0.005 * i, 0.0, 0.3}, {0.1 + 0.005 * i, 0.0, 0.38}, arms, cell,
+                       0.03) == PointVerdict::kUnknownObstacle;
   }
   EXPECT_EQ(counter.allocations(), 0);
   EXPECT_GT(n, 0);
