@@ -342,7 +342,7 @@ RunSummary run_lockstep(const Scenario& s, const std::string& out_dir) {
   sum.bus = "memory";
   sum.anyone = !s.people.people.empty();
   sum.min_distance_m = std::numeric_limits<double>::infinity();
-  SummaryAccumulator acc(r.placed, stage_config(s.law).thresholds,
+  SummaryAccumulator acc(r.placed, stage_config(s.law, s.limits).thresholds,
                          static_cast<double>(kPeriodNs) * 1e-9, sum);
   const auto limit = static_cast<std::int64_t>(std::llround(s.duration_s * 1e9 / kPeriodNs));
   const firmware::ControlStage* stage = r.cycle.control();
