@@ -168,7 +168,9 @@ class NullSpaceLaw {
   /// One step of length dt_s (> 0). Invalid input (dt_s <= 0 or non-finite, or non-finite
   /// vectors or Jacobian) holds the arm: q_ref = q_k (or q_ref_ic if q_k is not finite),
   /// qdot_ref = 0, law kHold. Orientation and swivel errors (rows 3..6) are wrapped to
-  /// (-pi, pi]; they are differences of XYZ Euler angles used as angular errors, as in the thesis.
+  /// (-pi, pi]; they are differences of XYZ Euler angles used as angular errors, as in the thesis,
+  /// except on rows 3..5 with a return (rs = 1), where the control stage makes x_ret − x_k the
+  /// rotation-vector error the return leaves to correct (docs/control-core.md).
   /// @rt_safe
   void step(const SetPointInput& in, double dt_s, SetPointOutput& out) noexcept;
   [[nodiscard]] const ConstraintProjector& projector() const noexcept { return projector_; }

@@ -22,8 +22,9 @@
 // e_ω = log(R_ref R_kᵀ) (orientation_error()), not a difference of Euler angles: with ω_z
 // relaxed and ω_x, ω_y enforced (the tray skill of section 6.4) a rotation about the vertical
 // changes the Euler angles φ, θ while the tray stays level, and correcting those differences
-// would tilt it. Rows whose return trajectory is active (rs_i = 1) take the Euler-angle
-// difference to the return trajectory, as in chapter 5.
+// would tilt it. Rows whose return trajectory is active (rs_i = 1) take x_ret − x_k, which for
+// rows 3..5 the caller sets to the rotation-vector error the return leaves to correct (the
+// return of section 6.3 runs on e_ω, see firmware/control_stage.cpp and docs/control-core.md).
 //
 // Equalities: the enforced rows (cs_i = 1) of each constrained arm, J_i q̇ = ẋ_i + K_i e_i
 // (first order, (5.19)/(6.4); ẋ_i and e_i from the return trajectory when rs_i = 1), or
@@ -136,6 +137,9 @@ struct QpArmInput {
   CsVector cs{1, 1, 1, 1, 1, 1, 1};   ///< eq. (3.11)
   Selection hard{};                   ///< s_hard of the skill: rows never softened
   CoordFlags rs{};                    ///< return trajectory active, eq. (5.15)
+  /// Return trajectory (rs_i = 1), section 6.3. Rows 3..5: x_ret − x_k is the orientation error
+  /// still to correct, e_ω − e_ret (rotation-vector components), and xd_ret, xdd_ret are the
+  /// return's angular velocity and acceleration (the units of J's rows).
   TaskVec x_ret = TaskVec::Zero();
   TaskVec xd_ret = TaskVec::Zero();
   TaskVec xdd_ret = TaskVec::Zero();

@@ -353,12 +353,10 @@ TEST(ShippedScenario, PalletisingCrossingRelaxesAndHoldsTheHardCoordinates) {
 // GIVEN the same task with a slower person (0.5 m/s) who passes while the load is carried
 //       (skill 3, rz soft): the danger reaches the level that relaxes rz
 // WHEN it runs in lockstep with the QP law
-// THEN the hard coordinates should hold as above.
-// Disabled: they do not. The forks point along +x, the XYZ Euler singularity (θ = 90°), and
-// the return trajectory of rz runs in Euler angles: brought back toward a reference that is
-// the same orientation on another branch, it drives the law into relaxation 2 and the arm off
-// its path (docs/scenarios.md, "Shipped scenarios").
-TEST(ShippedScenario, DISABLED_PalletisingCrossingWhileCarryingHoldsTheLoadLevel) {
+// THEN the hard coordinates hold as above. The forks point along +x, the XYZ Euler singularity
+//      (θ = 90°): the return of rz runs on the rotation-vector error (section 6.3,
+//      docs/control-core.md "Orientation returns"), which has no singularity there.
+TEST(ShippedScenario, PalletisingCrossingWhileCarryingHoldsTheLoadLevel) {
   Scenario s = load("palletising");
   s.people.people[0].path[0] = sim::Waypoint{5.0, Eigen::Vector2d(0.7, 1.8)};
   s.people.people[0].velocity_mps = Eigen::Vector2d(0.0, -0.5);

@@ -319,10 +319,11 @@ TEST(Scenario, StandingPersonSuspendsThenTheTaskResumes) {
   EXPECT_EQ(j["resumptions"], j["suspensions"]);
   EXPECT_GT(j["max_danger"]["left"].get<double>(), 3.0);
   expect_limits_kept_but_at_handback(j, read_trace(out_dir("standing") + "/trace.csv"));
-  // The hard orientation of the dual-arm skill is not held here (docs/scenarios.md: about
-  // 2.7 rad at most), so no bound on hard_constraint_max_error is asserted; it is reported.
+  // The hard coordinates hold, returns included: the orientation returns run on the
+  // rotation-vector error, not on Euler angles that flip at rx = ±π (docs/control-core.md).
   EXPECT_GE(j["hard_constraint_max_error"]["max"].get<double>(),
             j["hard_constraint_max_error"]["held"]["max"].get<double>());
+  EXPECT_LT(j["hard_constraint_max_error"]["max"].get<double>(), 1e-3);
 }
 
 // GIVEN the default scenario
