@@ -1,6 +1,7 @@
 // tcss-sim-boards: the infrared sensor boards of both arms on the sensor bus.
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -27,7 +28,8 @@ constexpr const char* kExtraHelp =
     "  --people PATH     people and their paths (docs/people.md; default: nobody)\n"
     "  --scenario PATH   the people of a scenario file (docs/scenarios.md): its [[person]]\n"
     "                    tables or the people file its [scenario] people names; also its\n"
-    "                    robot, cell and seed unless --robot, --cell or --seed are given\n"
+    "                    robot, cell and seed unless --robot, --cell or --seed are given,\n"
+    "                    and its [[fault]] tables (boards silent, in the people's clock)\n"
     "  --people-from-s S the people's clock starts at S: at the boards' time t the people\n"
     "                    are where their script has them at t + S (default 0)\n"
     "  --cone            cast each beam as a 5-ray cone (the Sharp's 12 cm spot at 80 cm)\n"
@@ -65,11 +67,21 @@ std::string relative_to(const std::string& file, const std::string& p) {
 
 /// What the boards take from a scenario file: its people (inline [[person]] tables, read by
 /// the people loader itself, or the named people file) and its robot, cell and seed.
+struct ScenarioFault {
+  int board = 0;
+  double from_s = 0.0, to_s = 0.0;  ///< scenario time
+};
 struct ScenarioPart {
   std::string robot, cell, people_file;
   bool has_seed = false;
   std::uint64_t seed = 1;
+  std::vector<ScenarioFault> faults;  ///< [[fault]] tables: a board silent from_s..to_s
 };
+
+std::string at(const std::string& path, const toml::node& n) {
+  return path + ":" + std::to_string(n.source().begin.line) + ":" +
+         std::to_string(n.source().begin.column) + ": ";
+}
 
 tcss::sim::PeopleScript load_scenario_people(const std::string& path, ScenarioPart& part) {
   std::ifstream in(path, std::ios::binary);
@@ -95,6 +107,28 @@ tcss::sim::PeopleScript load_scenario_people(const std::string& path, ScenarioPa
   if (const auto* seed = sc->get_as<std::int64_t>("seed"); seed != nullptr && seed->get() >= 0) {
     part.has_seed = true;
     part.seed = static_cast<std::uint64_t>(seed->get());
+  }
+  if (const toml::node* n = root.get("fault")) {
+    const toml::array* arr = n->as_array();
+    if (arr == nullptr || !arr->is_array_of_tables())
+      die(at(path, *n) + "'fault' must be written as [[fault]] tables");
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      const toml::table& ft = *arr->get(i)->as_table();
+      const std::string what = "[[fault]] number " + std::to_string(i + 1);
+      const auto* b = ft.get_as<std::int64_t>("board");
+      if (b == nullptr || b->get() < 0 || b->get() >= tcss::drivers::ir_board::kMaxBoards)
+        die(at(path, ft) + what + " needs a board, 0 to 31");
+      const auto num = [&](const char* key) {
+        const toml::node* v = ft.get(key);
+        if (v == nullptr || !(v->is_integer() || v->is_floating_point()))
+          die(at(path, ft) + what + " needs a number " + key + " (seconds)");
+        return v->value<double>().value_or(0.0);
+      };
+      ScenarioFault f{static_cast<int>(b->get()), num("from_s"), num("to_s")};
+      if (f.from_s < 0.0 || !(f.to_s > f.from_s))
+        die(at(path, ft) + what + " needs 0 <= from_s < to_s (seconds after the start)");
+      part.faults.push_back(f);
+    }
   }
   tcss::sim::PeopleScript people;
   const tcss::control::ModelLoadResult r =
@@ -163,6 +197,13 @@ int main(int argc, char** argv) {
     if (robot_path.empty()) robot_path = part.robot;
     if (cell_path.empty()) cell_path = part.cell;
     if (!seed_given && part.has_seed) seed = part.seed;
+    // The scenario's [[fault]] tables are in scenario time, the people's clock: at the boards'
+    // time t the scenario is at t + --people-from-s.
+    for (const ScenarioFault& f : part.faults) {
+      if (f.to_s <= people_from_s) continue;
+      silences.push_back(
+          {f.board, std::max(0.0, f.from_s - people_from_s), f.to_s - people_from_s});
+    }
   }
   if (robot_path.empty()) robot_path = sim::resolve_default_config(control::kDefaultRobotModelPath);
   if (cell_path.empty()) cell_path = sim::resolve_default_config(control::kDefaultWorkCellPath);
