@@ -121,9 +121,9 @@ ControlStage::ControlStage(const control::RobotModel& model, const ControlStageC
       throw std::invalid_argument("control: null-space gains must be non-negative");
     for (int i = 0; i < kTaskDim; ++i) {
       control::ReturnLimits l = i < 3 ? cfg_.return_linear : cfg_.return_angular;
-      // The orientation returns run on the rotation-vector error, which goes to 0 and is not
-      // an angle to wrap (see step()).
-      if (i >= 3 && i < 6) l.angular = false;
+      // Every return runs on the coordinate's error to the reference, which goes to 0 and is
+      // wrapped before it is given (see step()).
+      l.angular = false;
       if (!returns_[a][static_cast<std::size_t>(i)].configure(control::ReturnMode::kTimeOptimal, l))
         throw std::invalid_argument("control: return trajectory limits must be positive");
     }
@@ -232,45 +232,42 @@ void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::Con
   }
 
   // Return trajectories (section 6.3) toward the controller's reference of each coordinate.
-  // Position and swivel rows: x_ret runs from x_k to x_ref (goal velocity xd_ref). Orientation
-  // rows: the rows of J are the angular velocity ω, and the laws correct the rotation-vector
-  // error e_ω = log(R_ref R_kᵀ) (orientation_error(), eq. (5.24)), so the return runs on that
-  // error instead of on Euler angles (which flip sign at rx = ±π and whose rate is not ω): each
-  // component of e_ω is brought from its value at the start, with the rate ė = ω_ref − ω_k, to
-  // the goal (0, 0) by the time-optimal profile of section 6.3 with the angular limits. The
-  // laws get the error that remains to be corrected, e_ω − e_ret, as x_ret − x_k (a difference,
-  // like every other row), the return's angular velocity ω_ret = ω_ref − ė_ret as xd_ret and
-  // ω̇_ret = ω̇_ref − ë_ret as xdd_ret (the second-order rows of eq. (6.11)).
+  // Each return runs on the coordinate's error to the reference, e = x_ref − x_k, not on the
+  // coordinate itself: from its value and rate (ė = ẋ_ref − ẋ_k) at the start to the goal
+  // (0, 0), by the time-optimal profile of section 6.3 within the return's limits. The laws get
+  // the error that remains to be corrected, e − e_ret, as x_ret − x_k (what every row of the
+  // laws is given), the rate ẋ_ref − ė_ret as xd_ret and ẍ_ref − ë_ret as xdd_ret (the
+  // second-order rows of eq. (6.11)). Planned on the error, a return ends in a time set by
+  // the error alone: one planned on the coordinate had to catch a reference that may move
+  // faster than the return's own limits (the swivel of the tray task turns at 2 rad/s before
+  // the end, against 0.5 rad/s), and an arm already on its reference (the stop-only baseline)
+  // had to wait for it.
+  // Orientation rows: the rows of J are the angular velocity ω, and the laws correct the
+  // rotation-vector error e_ω = log(R_ref R_kᵀ) (orientation_error(), eq. (5.24)), so those
+  // returns run on the components of e_ω, not on Euler angles (which flip sign at rx = ±π and
+  // whose rate is not ω). The swivel's error is wrapped to (−π, π].
   for (int a = 0; a < 2; ++a) {
     const control::QpArmInput& ai = qp_in_.arm[a];
     const control::TaskVec xd_k = ai.J * qd_k_[a];
     const control::Vec3 e_rot = control::orientation_error(ai.R_ref, ai.R_k);
     for (int i = 0; i < kTaskDim; ++i) {
       const auto k = static_cast<std::size_t>(i);
-      const bool orientation = i >= 3 && i < 6;
       control::ReturnTrajectory& rt = returns_[a][k];
       return_done_[a][k] = false;
-      if (csm_out[a].return_start[k]) {
-        if (orientation)
-          rt.start(e_rot[i - 3], ai.xd_ref[i] - xd_k[i]);
-        else
-          rt.start(ai.x_k[i], xd_k[i]);
+      double e = ai.x_ref[i] - ai.x_k[i];
+      if (i >= 3 && i < 6) {
+        e = e_rot[i - 3];
+      } else if (i == 6) {
+        e = std::remainder(e, 2.0 * M_PI);
       }
+      if (csm_out[a].return_start[k]) rt.start(e, ai.xd_ref[i] - xd_k[i]);
       if (csm_out[a].return_cancel[k]) rt.cancel();
       if (csm_out[a].rs[k] && rt.active()) {
-        if (orientation) {
-          const control::ReturnStep st = rt.step(0.0, 0.0, dt_s);
-          x_ret_[a][i] = ai.x_k[i] + (e_rot[i - 3] - st.p);
-          xd_ret_[a][i] = ai.xd_ref[i] - st.v;
-          xdd_ret_[a][i] = ai.xdd_ref[i] - st.a;
-          return_done_[a][k] = st.done;
-        } else {
-          const control::ReturnStep st = rt.step(ai.x_ref[i], ai.xd_ref[i], dt_s);
-          x_ret_[a][i] = st.p;
-          xd_ret_[a][i] = st.v;
-          xdd_ret_[a][i] = st.a;
-          return_done_[a][k] = st.done;
-        }
+        const control::ReturnStep st = rt.step(0.0, 0.0, dt_s);
+        x_ret_[a][i] = ai.x_k[i] + (e - st.p);
+        xd_ret_[a][i] = ai.xd_ref[i] - st.v;
+        xdd_ret_[a][i] = ai.xdd_ref[i] - st.a;
+        return_done_[a][k] = st.done;
       } else if (csm_out[a].rs[k]) {
         return_done_[a][k] = true;
       }

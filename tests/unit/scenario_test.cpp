@@ -320,11 +320,14 @@ TEST(Scenario, StandingPersonSuspendsThenTheTaskResumes) {
   EXPECT_EQ(j["resumptions"], j["suspensions"]);
   EXPECT_GT(j["max_danger"]["left"].get<double>(), 3.0);
   expect_limits_kept(j, read_trace(out_dir("standing") + "/trace.csv"));
-  // The hard coordinates hold, returns included: the orientation returns run on the
-  // rotation-vector error, not on Euler angles that flip at rx = ±π (docs/control-core.md).
+  // The hard coordinates hold while the skill that makes them hard runs. `max` also counts the
+  // ticks of a transition where a coordinate that was soft and is hard now is still on its
+  // return to the reference (section 4.4.3; the controller waits, its reference at rest): the
+  // person has just left, and rx is still 0.04 rad away when the dual-arm skill is requested.
   EXPECT_GE(j["hard_constraint_max_error"]["max"].get<double>(),
             j["hard_constraint_max_error"]["held"]["max"].get<double>());
-  EXPECT_LT(j["hard_constraint_max_error"]["max"].get<double>(), 1e-3);
+  EXPECT_LT(j["hard_constraint_max_error"]["held"]["max"].get<double>(), 1e-3);
+  EXPECT_LT(j["hard_constraint_max_error"]["max"].get<double>(), 0.1);
 }
 
 // GIVEN the default scenario
