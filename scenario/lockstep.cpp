@@ -255,8 +255,14 @@ RunSummary run_lockstep(const Scenario& s, const std::string& out_dir) {
   sum.deadline_misses = r.timer.stats().late_wakeups + r.timer.stats().skipped_ticks;
   collect_skills(irc5, sum);
   // Nobody in the cell and no fault: the run is its own nominal run.
-  if (!sum.anyone && s.faults.empty() && sum.completed)
+  if (!sum.anyone && s.faults.empty() && s.drops.empty() && sum.completed)
     sum.nominal_completion_time_s = sum.completion_time_s;
+  for (std::size_t i = 0; i < s.drops.size(); ++i)
+    sum.frames_dropped_by_fault.push_back(w.frames_dropped(i));
+  for (std::size_t b = 0; b < 3; ++b) {
+    const firmware::BusCounters& c = r.cycle.last_record().bus[b];
+    sum.bus_errors[b] = {c.counter_errors, c.crc_errors, c.unknown_id, c.invalid, c.dropped};
+  }
   if (std::fflush(frames.get()) != 0 || std::fflush(trace.get()) != 0)
     throw std::runtime_error("cannot write the outputs in " + out_dir);
   write_json((dir / "summary.json").string(), summary_json(sum, s));

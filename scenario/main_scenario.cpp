@@ -228,6 +228,7 @@ int main(int argc, char** argv) {
       tcss::scenario::Scenario ns = s;
       ns.people.people.clear();
       ns.faults.clear();
+      ns.drops.clear();
       const tcss::scenario::RunSummary nsum =
           tcss::scenario::run_lockstep(ns, dir + "/baselines/nominal");
       if (nsum.completed) js["nominal_completion_time_s"] = nsum.completion_time_s;

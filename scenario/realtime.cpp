@@ -384,6 +384,18 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   fs::rename(fw_dir / "frames.log", dir / "frames.log", ec);
   write_trace(dir / "trace.csv", trace);
 
+  for (std::size_t i = 0; i < s.drops.size(); ++i)
+    sum.frames_dropped_by_fault.push_back(world.frames_dropped(i));
+  if (fwsum.is_object() && fwsum.contains("frames")) {
+    std::size_t b = 0;
+    for (const char* name : {"sensor", "controller", "axes"}) {
+      const nlohmann::json& f = fwsum["frames"][name];
+      sum.bus_errors[b++] = {
+          f.value("counter_errors", std::uint64_t{0}), f.value("crc_errors", std::uint64_t{0}),
+          f.value("unknown_id", std::uint64_t{0}), f.value("invalid", std::uint64_t{0}),
+          f.value("dropped", std::uint64_t{0})};
+    }
+  }
   nlohmann::ordered_json j = summary_json(sum, s);
   j["buses"] = {opt.buses[0], opt.buses[1], opt.buses[2]};
   j["world"] = {{"late_wakeups", timer.stats().late_wakeups},

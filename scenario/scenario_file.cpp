@@ -149,7 +149,47 @@ void parse(const toml::table& root, const std::string& base_dir, Scenario& s) {
     for (std::size_t i = 0; i < arr->size(); ++i) {
       const std::string what = "[[fault]] number " + std::to_string(i + 1);
       const toml::table& ft = *arr->get(i)->as_table();
-      check_keys(ft, {"board", "from_s", "to_s"}, what);
+      std::string kind = "silent_board";
+      if (const toml::node* kn = ft.get("kind")) {
+        kind = text(*kn, what + " kind");
+        if (kind != "silent_board" && kind != "drop")
+          fail(kn->source(), what + " kind must be \"silent_board\" or \"drop\"");
+      }
+      if (kind == "drop") {
+        check_keys(ft, {"kind", "bus", "from_s", "to_s", "every", "id"}, what);
+        FrameDropFault d;
+        const toml::node& busn = required(ft, "bus", what);
+        const std::string bus = text(busn, what + " bus");
+        if (bus == "sensor") {
+          d.bus = 0;
+        } else if (bus == "controller") {
+          d.bus = 1;
+        } else if (bus == "axes") {
+          d.bus = 2;
+        } else {
+          fail(busn.source(), what + " bus must be \"sensor\", \"controller\" or \"axes\"");
+        }
+        d.from_s = number(required(ft, "from_s", what), what + " from_s");
+        const toml::node& to = required(ft, "to_s", what);
+        d.to_s = number(to, what + " to_s");
+        if (d.from_s < 0.0 || !(d.to_s > d.from_s))
+          fail(to.source(), what + " needs 0 <= from_s < to_s (seconds after the start)");
+        if (const toml::node* en = ft.get("every")) {
+          const auto* e = en->as_integer();
+          if (e == nullptr || e->get() < 1 || e->get() > 1000000)
+            fail(en->source(), what + " every must be an integer from 1 (every frame) up");
+          d.every = static_cast<int>(e->get());
+        }
+        if (const toml::node* idn = ft.get("id")) {
+          const auto* id = idn->as_integer();
+          if (id == nullptr || id->get() < 0 || id->get() > 0x1FFFFFFF)
+            fail(idn->source(), what + " id must be a CAN ID, 0 to 0x1FFFFFFF");
+          d.id = id->get();
+        }
+        s.drops.push_back(d);
+        continue;
+      }
+      check_keys(ft, {"kind", "board", "from_s", "to_s"}, what);
       BoardFault f;
       const toml::node& bn = required(ft, "board", what);
       const auto* b = bn.as_integer();

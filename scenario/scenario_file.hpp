@@ -33,6 +33,17 @@ struct BoardFault {
   double to_s = 0.0;
 };
 
+/// Frames of the world lost on their way to the firmware (a flaky bus): on bus `bus`, from
+/// from_s to to_s, every `every`-th frame the world sends (1: all of them), only those with CAN
+/// ID `id` when id >= 0.
+struct FrameDropFault {
+  int bus = 0;  ///< drivers::BusId: 0 sensor, 1 controller, 2 axes
+  double from_s = 0.0;
+  double to_s = 0.0;
+  int every = 1;
+  std::int64_t id = -1;
+};
+
 struct Scenario {
   std::string file;  ///< where it was loaded from
   std::string name;
@@ -45,8 +56,9 @@ struct Scenario {
   std::string people_path;  ///< resolved; empty when the people are inline (or nobody)
   sim::PeopleScript people;
   std::vector<BoardFault> faults;
-  firmware::SkillLimits limits;  ///< [[limit]] tables: one-sided limits per arm and skill
-  std::uint64_t seed = 1;        ///< the simulated boards' noise
+  std::vector<FrameDropFault> drops;  ///< [[fault]] tables with kind = "drop"
+  firmware::SkillLimits limits;       ///< [[limit]] tables: one-sided limits per arm and skill
+  std::uint64_t seed = 1;             ///< the simulated boards' noise
 };
 
 /// Loaders; never throw. On failure `out` is unchanged and message() is

@@ -393,6 +393,19 @@ nlohmann::ordered_json summary_json(const RunSummary& s, const Scenario& sc) {
   J injected = J::array();
   for (const BoardFault& f : sc.faults)
     injected.push_back(J{{"board", f.board}, {"from_s", f.from_s}, {"to_s", f.to_s}});
+  constexpr const char* kBusNames[3] = {"sensor", "controller", "axes"};
+  for (std::size_t i = 0; i < sc.drops.size(); ++i) {
+    const FrameDropFault& d = sc.drops[i];
+    J e{{"kind", "drop"},
+        {"bus", kBusNames[d.bus]},
+        {"from_s", d.from_s},
+        {"to_s", d.to_s},
+        {"every", d.every}};
+    e["id"] = d.id >= 0 ? J(d.id) : J(nullptr);
+    e["frames_dropped"] =
+        i < s.frames_dropped_by_fault.size() ? J(s.frames_dropped_by_fault[i]) : J(nullptr);
+    injected.push_back(e);
+  }
   faults["injected"] = injected;
   faults["firmware_fault_bits"] = s.firmware_faults;
   J names = J::array();
@@ -403,6 +416,17 @@ nlohmann::ordered_json summary_json(const RunSummary& s, const Scenario& sc) {
   faults["fault_ticks"] = s.fault_ticks;
   j["faults"] = faults;
   j["frames"] = J{{"sensor", s.frames[0]}, {"controller", s.frames[1]}, {"axes", s.frames[2]}};
+  J be;
+  const char* const bus_names[3] = {"sensor", "controller", "axes"};
+  for (std::size_t b = 0; b < 3; ++b) {
+    const RunSummary::BusErrors& e = s.bus_errors[b];
+    be[bus_names[b]] = J{{"counter_errors", e.counter_errors},
+                         {"crc_errors", e.crc_errors},
+                         {"unknown_id", e.unknown_id},
+                         {"invalid", e.invalid},
+                         {"dropped", e.dropped}};
+  }
+  j["firmware_bus_errors"] = be;
   j["frames_logged"] = s.frames_logged;
   j["forced_danger_ticks"] = per_arm(s.forced_danger_ticks, [](std::int64_t v) { return v; });
   j["relaxed_ticks"] = per_arm(s.relaxed_ticks, [](std::int64_t v) { return v; });

@@ -20,6 +20,18 @@ namespace ctl = drivers::controller;
 World::World(const Scenario& s, const WorldBuses& buses) : s_(s), buses_(buses) {
   if (buses.sensor == nullptr || buses.controller == nullptr || buses.axes == nullptr)
     throw std::runtime_error("the simulated world needs its three buses");
+  // Drop faults: the bus's sends go through a DroppingBus (windows placed by start()).
+  std::array<hal::CanBus**, 3> endpoint{&buses_.sensor, &buses_.controller, &buses_.axes};
+  for (const FrameDropFault& d : s.drops) {
+    const auto b = static_cast<std::size_t>(d.bus);
+    if (!drop_[b]) {
+      drop_[b] = std::make_unique<DroppingBus>(**endpoint[b], &now_ns_);
+      *endpoint[b] = drop_[b].get();
+    }
+    if (!drop_[b]->add_window({}))
+      throw std::runtime_error(s.file + ": more [[fault]] drop tables on one bus than " +
+                               std::to_string(DroppingBus::kMaxWindows));
+  }
   control::ModelLoadResult res = control::load_robot_model_file(s.robot_path, robot_);
   if (!res.ok()) throw std::runtime_error(res.message());
   res = control::load_work_cell_file(s.cell_path, cell_);
@@ -44,7 +56,7 @@ World::World(const Scenario& s, const WorldBuses& buses) : s_(s), buses_(buses) 
                                " carries no spot of the robot model " + s.robot_path);
     }
   }
-  can_ = std::make_unique<sim::Irc5CanChannels>(*buses.controller);
+  can_ = std::make_unique<sim::Irc5CanChannels>(*buses_.controller);
   routed_ = std::make_unique<sim::RoutedIrc5Channels>(*can_);
   try {
     rt_ = std::make_unique<sim::Irc5Runtime>(robot_, std::move(progs), *routed_,
@@ -57,7 +69,30 @@ World::World(const Scenario& s, const WorldBuses& buses) : s_(s), buses_(buses) 
   people_ = s.people;
 }
 
+std::uint64_t World::frames_dropped(std::size_t drop_index) const noexcept {
+  // The windows of a bus are in the order of its drop tables in the file.
+  std::array<int, 3> seen{};
+  for (std::size_t i = 0; i < s_.drops.size(); ++i) {
+    const auto b = static_cast<std::size_t>(s_.drops[i].bus);
+    const int w = seen[b]++;
+    if (i == drop_index) return drop_[b] ? drop_[b]->window(w).dropped : 0;
+  }
+  return 0;
+}
+
 void World::start(std::int64_t t0_ns) noexcept {
+  now_ns_ = t0_ns;
+  std::array<int, 3> seen{};
+  for (const FrameDropFault& d : s_.drops) {
+    const auto b = static_cast<std::size_t>(d.bus);
+    DroppingBus::Window& w = drop_[b]->window_mut(seen[b]++);
+    w = DroppingBus::Window{t0_ns + static_cast<std::int64_t>(d.from_s * 1e9),
+                            t0_ns + static_cast<std::int64_t>(d.to_s * 1e9),
+                            d.every,
+                            d.id,
+                            0,
+                            0};
+  }
   for (const BoardFault& f : s_.faults) {
     boards_->silence_board(f.board, t0_ns + static_cast<std::int64_t>(f.from_s * 1e9),
                            t0_ns + static_cast<std::int64_t>(f.to_s * 1e9));
@@ -77,6 +112,7 @@ bool World::commanded_pose(std::array<control::JointVec, 2>& q,
 }
 
 void World::before_tick(std::int64_t now_ns, double t_s) noexcept {
+  now_ns_ = now_ns;
   if (rt_->state() == sim::RunState::kRunning) (void)rt_->tick();
   if (rt_->suspended() && !was_suspended_)
     (void)people_.trigger(sim::LeaveTrigger::kSuspension, t_s);
@@ -104,6 +140,7 @@ void World::before_tick(std::int64_t now_ns, double t_s) noexcept {
 }
 
 void World::after_tick(std::int64_t now_ns) noexcept {
+  now_ns_ = now_ns;
   hal::CanFrame f;
   while (buses_.axes->try_receive(f) == hal::IoResult::kOk)
     axes_computer_.on_frame(f);

@@ -14,6 +14,7 @@
 #include "control/robot_model.hpp"
 #include "control/work_cell.hpp"
 #include "hal/can_bus.hpp"
+#include "scenario/drop_bus.hpp"
 #include "scenario/scenario_file.hpp"
 #include "sim/emulated_axes_computer.hpp"
 #include "sim/irc5_can_channels.hpp"
@@ -74,10 +75,14 @@ class World {
   [[nodiscard]] const control::WorkCellConfig& cell() const noexcept { return cell_; }
   [[nodiscard]] const sim::WorldState& state() const noexcept { return world_; }
   [[nodiscard]] bool running() const noexcept { return rt_->state() == sim::RunState::kRunning; }
+  /// Frames the scenario's drop faults ([[fault]] kind = "drop") lost, per window in file order.
+  [[nodiscard]] std::uint64_t frames_dropped(std::size_t drop_index) const noexcept;
 
  private:
   const Scenario& s_;
-  WorldBuses buses_;
+  WorldBuses buses_;  ///< the world's endpoints, each behind its DroppingBus when it has one
+  std::int64_t now_ns_ = 0;
+  std::array<std::unique_ptr<DroppingBus>, 3> drop_{};  ///< per bus: sensor, controller, axes
   control::RobotModel robot_;   ///< as loaded (robot base frame), for the IRC5
   control::RobotModel placed_;  ///< arms placed in the cell, for the world
   control::WorkCellConfig cell_;

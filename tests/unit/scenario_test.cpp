@@ -390,6 +390,51 @@ TEST(Scenario, BaselinesForwardTheSetPoints) {
             0);
 }
 
+// GIVEN the empty cell with frames dropped on their way to the firmware: every second sensor
+//       board frame for 2 s and every third controller frame for 0.5 s
+// WHEN it runs
+// THEN the summary counts the frames lost, the firmware counts the gaps in the frame counters
+//      (docs/can-frames.md), no fault is latched and the task completes as in the empty cell
+// AND GIVEN every controller frame dropped for 100 ms
+// THEN the firmware latches controller_lost and holds the arms (docs/safety.md): a safe stop
+TEST(Scenario, DroppedFramesAreCountedAndALostStreamStopsSafely) {
+  Scenario s = load("empty");
+  s.drops.push_back(FrameDropFault{0, 5.0, 7.0, 2, -1});
+  s.drops.push_back(FrameDropFault{1, 9.0, 9.5, 3, -1});
+  const RunSummary a = run_lockstep(s, out_dir("drops"));
+  const nlohmann::json j = nlohmann::json::parse(slurp(out_dir("drops") + "/summary.json"));
+  EXPECT_TRUE(a.completed);
+  ASSERT_EQ(j["faults"]["injected"].size(), 2u);
+  EXPECT_EQ(j["faults"]["injected"][0]["kind"], "drop");
+  EXPECT_GT(j["faults"]["injected"][0]["frames_dropped"].get<int>(), 100);
+  EXPECT_GT(j["faults"]["injected"][1]["frames_dropped"].get<int>(), 10);
+  EXPECT_GT(j["firmware_bus_errors"]["sensor"]["counter_errors"].get<int>(), 0);
+  EXPECT_GT(j["firmware_bus_errors"]["controller"]["counter_errors"].get<int>(), 0);
+  EXPECT_EQ(j["firmware_bus_errors"]["axes"]["counter_errors"], 0);
+  EXPECT_EQ(j["faults"]["firmware_faults"].size(), 0u);
+  EXPECT_EQ(j["joint_limit_violations"], 0);
+
+  Scenario lost = load("empty");
+  lost.drops.push_back(FrameDropFault{1, 10.0, 10.1, 1, -1});
+  lost.duration_s = 25.0;
+  const RunSummary b = run_lockstep(lost, out_dir("drops-lost"));
+  const nlohmann::json jb = nlohmann::json::parse(slurp(out_dir("drops-lost") + "/summary.json"));
+  bool controller_lost = false;
+  for (const auto& f : jb["faults"]["firmware_faults"])
+    controller_lost |= f == "controller_lost";
+  EXPECT_TRUE(controller_lost) << jb["faults"].dump();
+  EXPECT_GE(b.fault_latches, 1);
+  EXPECT_GE(jb["safe_stops"].get<int>(), 1);
+  // The hold is a step to zero velocity at the last position (docs/safety.md): the set-point
+  // stream breaks the acceleration limit on the tick it starts, and only there.
+  const auto& lv = jb["joint_limit_violation_detail"]["sent"];
+  for (const char* arm : {"left", "right"}) {
+    EXPECT_EQ(lv[arm]["position"], 0) << arm;
+    EXPECT_EQ(lv[arm]["velocity"], 0) << arm;
+    EXPECT_GE(jb["joint_limit_violation_detail"]["first_s"][arm].get<double>(), 10.0) << arm;
+  }
+}
+
 struct BadCase {
   const char* text;
   int line;
@@ -443,6 +488,11 @@ const std::string kPerson = with_head(
     "velocity_mps = [0, 0]\n");
 const std::string kPeopleAndPersons =
     with_head("people = \"p.toml\"\n[[person]]\nstart_xy_m = [0, 0]\nvelocity_mps = [0, 0]\n");
+const std::string kFaultKind = with_head("[[fault]]\nkind = \"lose\"\nboard = 1\n");
+const std::string kDropBus =
+    with_head("[[fault]]\nkind = \"drop\"\nbus = \"power\"\nfrom_s = 1\nto_s = 2\n");
+const std::string kDropEvery =
+    with_head("[[fault]]\nkind = \"drop\"\nbus = \"sensor\"\nfrom_s = 1\nto_s = 2\nevery = 0\n");
 const std::string kSyntax = with_head("law = \n");
 const std::string kNoDuration = "[scenario]\nname = \"x\"\nrobot = \"r\"\n";
 
@@ -453,6 +503,9 @@ INSTANTIATE_TEST_SUITE_P(
                       BadCase{kThreeTasks.c_str(), 6, "one or two task programs"},
                       BadCase{kFault.c_str(), 10, "from_s < to_s"},
                       BadCase{kFaultBoard.c_str(), 8, "sensor board number"},
+                      BadCase{kFaultKind.c_str(), 8, "kind must be"},
+                      BadCase{kDropBus.c_str(), 9, "bus must be"},
+                      BadCase{kDropEvery.c_str(), 12, "every must be"},
                       BadCase{kPerson.c_str(), 8, "height_m"},
                       BadCase{kPeopleAndPersons.c_str(), 7, "one or the other"},
                       BadCase{kSyntax.c_str(), 7, "not valid TOML"},
