@@ -29,6 +29,10 @@ options:
   --duration-s S        run time in seconds (default 10; 0 = until a signal)
   --out DIR             write DIR/frames.log (candump format) and DIR/summary.json
   --run-name NAME       name recorded in summary.json (default: run)
+  --trace FILE          write one CSV row per tick to FILE: tick, its CLOCK_MONOTONIC due
+                        time, danger, constraint state, cs, returns, reaction, QP outcome
+                        (docs/logs.md); ticks without a row are counted in summary.json
+                        (trace.rows_lost) and printed
   --priority N          SCHED_FIFO priority of the control task (default 80; 0 = normal)
   --cpu N               pin the control task to CPU N (default: not pinned)
   --stale-after-ms MS   a stream is stale (hold) when its newest frame is older than
@@ -131,6 +135,8 @@ int main(int argc, char** argv) {
     } else if (a == "--duration-s") {
       cfg.duration_s = parse_number("--duration-s", value());
       if (cfg.duration_s < 0) usage_error("--duration-s must be 0 or positive");
+    } else if (a == "--trace") {
+      cfg.trace_path = value();
     } else if (a == "--out") {
       cfg.out_dir = value();
     } else if (a == "--run-name") {
@@ -304,6 +310,11 @@ int main(int argc, char** argv) {
           static_cast<unsigned long long>(s.max_danger_ticks[1]));
     } else {
       std::printf("  sensing: off (--no-sensors)\n");
+    }
+    if (!cfg.trace_path.empty()) {
+      std::printf("  trace: %s, %llu rows, %llu ticks without a row\n", cfg.trace_path.c_str(),
+                  static_cast<unsigned long long>(result.trace_rows),
+                  static_cast<unsigned long long>(result.trace_rows_lost));
     }
     std::printf("  control: %s\n",
                 cfg.control_enabled ? firmware::to_string(cfg.control.law) : "off (pass-through)");

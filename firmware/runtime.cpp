@@ -11,11 +11,13 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <thread>
+#include <vector>
 
 #include "drivers/axes/axes_link.hpp"
 #include "drivers/controller/controller_link.hpp"
 #include "firmware/frame_log.hpp"
 #include "firmware/sensing_summary.hpp"
+#include "firmware/telemetry_trace.hpp"
 #include "hal/clock.hpp"
 #include "hal/log_writer.hpp"
 #include "hal/periodic_timer.hpp"
@@ -149,6 +151,26 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
   }
   auto stats = std::make_unique<TelemetryStats>();
 
+  // The trace is opened here, with a large buffer, and written by the telemetry task only.
+  std::FILE* trace = nullptr;
+  std::vector<char> trace_buffer;
+  if (!cfg.trace_path.empty()) {
+    trace = std::fopen(cfg.trace_path.c_str(), "wb");
+    if (trace == nullptr) {
+      error = "cannot write the trace '" + cfg.trace_path + "': " + std::strerror(errno);
+      return 1;
+    }
+    trace_buffer.resize(std::size_t{1} << 20);
+    (void)std::setvbuf(trace, trace_buffer.data(), _IOFBF, trace_buffer.size());
+    if (!write_trace_header(trace)) {
+      std::fclose(trace);
+      error = "cannot write the trace '" + cfg.trace_path + "'";
+      return 1;
+    }
+  }
+  std::uint64_t trace_rows = 0;
+  std::uint64_t trace_write_errors = 0;
+
   result.rt = hal::setup_process_rt(cfg.rt);
   std::atomic<bool> rx_stop{false};
   std::atomic<bool> telemetry_stop{false};
@@ -174,6 +196,13 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
       while (telemetry->try_pop(r)) {
         stats->add(r);
         if (cfg.record_sink != nullptr) cfg.record_sink->on_record(r);
+        if (trace != nullptr) {
+          if (write_trace_row(trace, r)) {
+            ++trace_rows;
+          } else {
+            ++trace_write_errors;
+          }
+        }
       }
       if (stopping) break;
       next += kTaskTable[4].period_us * hal::kNsPerUs;
@@ -219,6 +248,13 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
     t.join();
   telemetry_stop.store(true, std::memory_order_release);
   telemetry_thread.join();
+  if (trace != nullptr && std::fclose(trace) != 0) {  // closed here in any case
+    // The rows still buffered are lost; which ones is not known, so all count as lost.
+    std::fprintf(stderr, "tcss-firmware: the trace '%s' could not be written completely\n",
+                 cfg.trace_path.c_str());
+    trace_write_errors += trace_rows;
+    trace_rows = 0;
+  }
   if (log) {
     log->close();
     result.log_frames_lost = log->lost();
@@ -232,6 +268,15 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
   result.stats = *stats;
   result.timer = timer.stats();
   result.telemetry_drops = cycle->telemetry_drops();
+  result.ticks = stats->records + result.telemetry_drops;
+  result.trace_rows = trace_rows;
+  result.trace_rows_lost =
+      !cfg.trace_path.empty() ? result.telemetry_drops + trace_write_errors : 0;
+  if (result.trace_rows_lost > 0) {
+    std::fprintf(stderr, "tcss-firmware: trace: %llu of %llu ticks have no row\n",
+                 static_cast<unsigned long long>(result.trace_rows_lost),
+                 static_cast<unsigned long long>(result.ticks));
+  }
   result.duration_s = static_cast<double>(t_end - t_start) / 1e9;
   const CycleRecord& last = cycle->last_record();
   for (int b = 0; b < kBuses; ++b) {
@@ -301,6 +346,11 @@ std::string summary_json(const RuntimeConfig& cfg, const RuntimeResult& r) {
         {"qp_relaxed_ticks", r.stats.qp_relaxed_ticks},
         {"qp_fallback_ticks", r.stats.qp_fallback_ticks}}},
       {"telemetry_drops", r.telemetry_drops},
+      {"trace", cfg.trace_path.empty() ? json(nullptr)
+                                       : json{{"file", cfg.trace_path},
+                                              {"ticks", r.ticks},
+                                              {"rows", r.trace_rows},
+                                              {"rows_lost", r.trace_rows_lost}}},
       {"log", {{"frames_written", r.log_frames_written}, {"frames_lost", r.log_frames_lost}}},
       {"rt",
        {{"memory_locked", r.rt.memory_locked},

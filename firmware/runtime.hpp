@@ -55,6 +55,8 @@ struct RuntimeConfig {
   bool control_enabled = false;
   ControlStageConfig control{};
   CycleRecordSink* record_sink = nullptr;  ///< per-tick records, telemetry thread (optional)
+  /// The per-tick trace (firmware/telemetry_trace.hpp), written by the telemetry task ("" = none).
+  std::string trace_path;
 };
 
 struct RuntimeResult {
@@ -64,6 +66,9 @@ struct RuntimeResult {
   hal::TimerStats timer{};
   hal::RtReport rt{};
   std::uint64_t telemetry_drops = 0;
+  std::uint64_t ticks = 0;            ///< ticks run (records drained + telemetry_drops)
+  std::uint64_t trace_rows = 0;       ///< rows written to the trace
+  std::uint64_t trace_rows_lost = 0;  ///< ticks without a row: telemetry drops + write errors
   std::uint64_t log_frames_lost = 0;
   std::uint64_t log_frames_written = 0;
   double duration_s = 0.0;

@@ -22,10 +22,12 @@
 #include <vector>
 
 #include "firmware/telemetry.hpp"
+#include "firmware/telemetry_trace.hpp"
 #include "hal/clock.hpp"
 #include "hal/periodic_timer.hpp"
 #include "hal/rt_setup.hpp"
 #include "scenario/summary.hpp"
+#include "scenario/trace_join.hpp"
 #include "scenario/world.hpp"
 #include "sim/irc5_can_channels.hpp"
 
@@ -53,15 +55,15 @@ const char* firmware_response(ScenarioLaw law) {
   }
 }
 
-/// One tick of the world's view, kept in memory during the run (written afterwards).
-struct TraceRow {
-  double t_s = 0.0;
-  bool suspended = false;
-  bool catch_up = false;
-  std::array<control::JointVec, 2> q{};
-  std::array<control::JointVec, 2> qd{};
-  double dist = std::numeric_limits<double>::infinity();
+/// One tick of the world's view, kept in memory during the run: what the accumulator needs
+/// except the firmware's record, and the CLOCK_MONOTONIC time the world read the set points.
+struct Sample {
+  TickInput in;
+  std::int64_t t_mono_ns = 0;
 };
+
+/// A firmware tick due more than this before a sample is not its tick (its row was lost).
+constexpr std::int64_t kMaxJoinAgeNs = 2 * kPeriodNs;
 
 class Child {
  public:
@@ -151,34 +153,6 @@ std::string tail_of(const std::string& path) {
   return all;
 }
 
-void write_trace(const std::filesystem::path& p, const std::vector<TraceRow>& rows) {
-  std::FILE* f = std::fopen(p.string().c_str(), "wb");
-  if (f == nullptr) throw std::runtime_error("cannot write " + p.string());
-  std::fputs("t_s,suspended,catch_up", f);
-  for (const char* arm : {"l", "r"}) {
-    for (const char* what : {"q", "qd"}) {
-      for (int j = 1; j <= control::kJoints; ++j)
-        std::fprintf(f, ",%s_%s%d", what, arm, j);
-    }
-  }
-  std::fputs(",min_distance_m\n", f);
-  for (const TraceRow& r : rows) {
-    std::fprintf(f, "%.3f,%d,%d", r.t_s, r.suspended ? 1 : 0, r.catch_up ? 1 : 0);
-    for (int a = 0; a < 2; ++a) {
-      for (int j = 0; j < control::kJoints; ++j)
-        std::fprintf(f, ",%.6f", r.q[a](j));
-      for (int j = 0; j < control::kJoints; ++j)
-        std::fprintf(f, ",%.6f", r.qd[a](j));
-    }
-    if (std::isfinite(r.dist)) {
-      std::fprintf(f, ",%.4f\n", r.dist);
-    } else {
-      std::fputs(",\n", f);
-    }
-  }
-  if (std::fclose(f) != 0) throw std::runtime_error("cannot write " + p.string());
-}
-
 }  // namespace
 
 std::string default_firmware_path() {
@@ -199,7 +173,9 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   fs::create_directories(fw_dir, ec);
   if (ec) throw std::runtime_error("cannot create " + fw_dir.string() + ": " + ec.message());
   const fs::path ready = fw_dir / ".ready";
+  const fs::path fw_trace = fw_dir / "trace.csv";
   fs::remove(ready, ec);
+  fs::remove(fw_trace, ec);
   fs::remove(dir / "frames.log", ec);
 
   // The world's own endpoints: the boards only send; the IRC5 hears only the answers.
@@ -249,6 +225,8 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
                                 std::to_string(opt.firmware_priority),
                                 "--ready-file",
                                 ready.string(),
+                                "--trace",
+                                fw_trace.string(),
                                 "--quiet"};
   argv.insert(argv.end(), opt.firmware_args.begin(), opt.firmware_args.end());
   const std::string fw_log = (fw_dir / "firmware.out").string();
@@ -267,8 +245,8 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   }
 
   const auto limit = static_cast<std::int64_t>(std::llround(s.duration_s * 1e9 / kPeriodNs));
-  std::vector<TraceRow> trace;
-  trace.reserve(static_cast<std::size_t>(limit) + 1);
+  std::vector<Sample> samples;
+  samples.reserve(static_cast<std::size_t>(limit) + 1);
   RunSummary sum;
   sum.scenario = s.name;
   sum.law = to_string(s.law);
@@ -276,15 +254,7 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   sum.bus = hal::to_string(opt.transport);
   sum.anyone = !s.people.people.empty();
   sum.min_distance_m = std::numeric_limits<double>::infinity();
-  // The world's view of each tick goes through the same accumulator as in lockstep (distances,
-  // hard-coordinate errors, joint limits of the set points the axes computer received). The
-  // firmware's own records stay in its process: the record handed over is empty, and the
-  // firmware's figures replace what depends on it after the run.
-  SummaryAccumulator acc(world.placed_robot(), control::CsmThresholds{},
-                         static_cast<double>(kPeriodNs) * 1e-9, sum);
-  const firmware::CycleRecord no_record{};
   TickInput in;
-  in.record = &no_record;
   std::size_t events_seen = 0;
   const sim::Irc5Runtime& irc5 = world.irc5();
 
@@ -301,7 +271,8 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
     const double t_s = static_cast<double>(tick.index) * 0.004;
     world.before_tick(clock.now_ns(), t_s);
     if (!tick.catch_up) (void)clock.sleep_until_ns(tick.t_due_ns + kAxesOffsetNs);
-    world.after_tick(clock.now_ns());
+    const std::int64_t t_sample = clock.now_ns();
+    world.after_tick(t_sample);
     in.t_s = t_s;
     in.have_sent = world.commanded_pose(in.q_sent, in.qd_sent);
     follow_skills(irc5, events_seen, in.skill_number);
@@ -323,22 +294,13 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
     in.suspended = irc5.suspended();
     in.min_distance_m =
         in.have_sent ? world.min_distance(in.q_sent) : std::numeric_limits<double>::infinity();
-    (void)acc.add_tick(in);
-    TraceRow row;
-    row.t_s = t_s;
-    row.suspended = in.suspended;
-    row.catch_up = tick.catch_up;
-    row.q = in.q_sent;
-    row.qd = in.qd_sent;
-    row.dist = in.min_distance_m;
-    trace.push_back(row);
+    samples.push_back(Sample{in, t_sample});
     if (!world.running()) ++settle;
     if ((tick.index & 63u) == 0 && !child.alive()) {
       firmware_alive = false;
       break;
     }
   }
-  sum.ticks = k;
   const int fw_exit = child.stop(5.0);
   sum.completed = world.irc5().state() == sim::RunState::kFinished;
   if (world.irc5().state() == sim::RunState::kFailed) sum.irc5_error = world.irc5().error();
@@ -348,10 +310,56 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
                           "tcss-firmware ended "
                           "during the run: ") +
                       tail_of(fw_log);
-  if (!sum.anyone) sum.min_distance_m = 0.0;
   collect_skills(irc5, sum);
 
-  // The firmware's own figures.
+  // The firmware's per-tick rows, joined to the world's samples on CLOCK_MONOTONIC.
+  std::vector<firmware::CycleRecord> fw_rows;
+  std::string fw_trace_error;
+  try {
+    fw_rows = firmware::read_trace(fw_trace.string());
+  } catch (const std::exception& e) {
+    fw_trace_error = e.what();
+  }
+  const bool joined = fw_trace_error.empty();
+  std::vector<std::int64_t> sample_ns;
+  std::vector<std::int64_t> due_ns;
+  sample_ns.reserve(samples.size());
+  due_ns.reserve(fw_rows.size());
+  for (const Sample& smp : samples)
+    sample_ns.push_back(smp.t_mono_ns);
+  for (const firmware::CycleRecord& r : fw_rows)
+    due_ns.push_back(r.t_due_ns);
+  const std::vector<std::ptrdiff_t> match = join_ticks(sample_ns, due_ns, kMaxJoinAgeNs);
+
+  // The world's samples and their firmware records go through the same accumulator as in
+  // lockstep; a sample without a firmware row counts as an empty record there and has empty
+  // firmware cells in trace.csv.
+  SummaryAccumulator acc(world.placed_robot(), control::CsmThresholds{},
+                         static_cast<double>(kPeriodNs) * 1e-9, sum);
+  const firmware::CycleRecord no_record{};
+  std::int64_t unmatched = 0;
+  std::int64_t max_exec_joined_ns = -1;
+  const fs::path trace_path = dir / "trace.csv";
+  std::FILE* tf = std::fopen(trace_path.string().c_str(), "wb");
+  if (tf == nullptr) throw std::runtime_error("cannot write " + trace_path.string());
+  trace_header(tf);
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    TickInput ti = samples[i].in;
+    const firmware::CycleRecord* rec =
+        match[i] >= 0 ? &fw_rows[static_cast<std::size_t>(match[i])] : nullptr;
+    unmatched += rec == nullptr ? 1 : 0;
+    if (rec != nullptr) max_exec_joined_ns = std::max(max_exec_joined_ns, rec->exec_ns);
+    ti.record = rec != nullptr ? rec : &no_record;
+    const TickDerived& d = acc.add_tick(ti);
+    ti.record = rec;
+    trace_row(tf, ti, d);
+  }
+  if (std::fclose(tf) != 0) throw std::runtime_error("cannot write " + trace_path.string());
+  sum.ticks = k;
+  if (!sum.anyone) sum.min_distance_m = 0.0;
+
+  // The firmware's own figures: its timing always; the per-tick figures only when its trace
+  // could not be joined (they then cover all of its ticks, not the world's samples).
   nlohmann::json fwsum;
   {
     std::ifstream fin(fw_dir / "summary.json");
@@ -362,14 +370,17 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
     const nlohmann::json& c = fwsum["control"];
     const nlohmann::json& sens = fwsum["sensing"];
     try {
-      for (std::size_t a = 0; a < 2; ++a) {
-        sum.max_danger[a] = c["max_danger"][a].get<double>();
-        sum.relaxed_ticks[a] = c["relaxed_ticks"][a].get<std::int64_t>();
-        sum.modified_ticks[a] = c["modified_ticks"][a].get<std::int64_t>();
-        sum.forced_danger_ticks[a] = sens["max_danger_ticks"][a].get<std::int64_t>();
+      if (!joined) {
+        for (std::size_t a = 0; a < 2; ++a) {
+          sum.max_danger[a] = c["max_danger"][a].get<double>();
+          sum.relaxed_ticks[a] = c["relaxed_ticks"][a].get<std::int64_t>();
+          sum.modified_ticks[a] = c["modified_ticks"][a].get<std::int64_t>();
+          sum.forced_danger_ticks[a] = sens["max_danger_ticks"][a].get<std::int64_t>();
+        }
+        sum.qp_relaxed_ticks = c["qp_relaxed_ticks"].get<std::int64_t>();
+        sum.qp_fallback_ticks = c["qp_fallback_ticks"].get<std::int64_t>();
       }
-      sum.qp_relaxed_ticks = c["qp_relaxed_ticks"].get<std::int64_t>();
-      sum.qp_fallback_ticks = c["qp_fallback_ticks"].get<std::int64_t>();
+      // A fault latched outside the world's samples is still the run's.
       for (const auto& f : fwsum["faults"]) {
         for (int b = 0; b < firmware::kFaultCount; ++b) {
           if (f.value("fault", std::string()) == firmware::fault_name(b))
@@ -382,7 +393,6 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
     }
   }
   fs::rename(fw_dir / "frames.log", dir / "frames.log", ec);
-  write_trace(dir / "trace.csv", trace);
 
   nlohmann::ordered_json j = summary_json(sum, s);
   j["buses"] = {opt.buses[0], opt.buses[1], opt.buses[2]};
@@ -392,11 +402,27 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
                 {"max_wakeup_latency_us", static_cast<double>(timer.stats().max_latency_ns) / 1e3},
                 {"rt_warnings", rep.warnings}};
   j["firmware_exit"] = fw_exit;
-  // What only the firmware's per-tick records hold: not known here.
-  j["relaxed_cycles"] = nullptr;
-  j["max_exec_at_s"] = nullptr;
+  j["trace_unmatched_rows"] = unmatched;
+  nlohmann::ordered_json ft;
+  ft["joined"] = joined;
+  ft["rows"] = fw_rows.size();
+  if (!joined) ft["error"] = fw_trace_error;
+  j["firmware_trace"] = ft;
+  if (!joined) {
+    // What only the firmware's per-tick records hold: not known without its trace.
+    j["relaxed_cycles"] = nullptr;
+    j["max_exec_at_s"] = nullptr;
+  }
   if (fwsum.is_object()) {
-    j["max_exec_us"] = fwsum.value("max_exec_us", 0.0);
+    // The firmware's longest tick over all of its ticks; its time when it is a joined one.
+    const double fw_max_exec_us = fwsum.value("max_exec_us", 0.0);
+    j["max_exec_us"] = fw_max_exec_us;
+    const bool at_joined =
+        joined && max_exec_joined_ns >= 0 &&
+        std::abs(static_cast<double>(max_exec_joined_ns) / 1e3 - fw_max_exec_us) < 1e-3;
+    if (!at_joined) j["max_exec_at_s"] = nullptr;
+    if (fwsum.contains("trace") && fwsum["trace"].is_object())
+      j["firmware_trace"]["rows_lost"] = fwsum["trace"].value("rows_lost", std::uint64_t{0});
     // Per bus, the frames of the firmware's log: what it received and sent there.
     nlohmann::ordered_json frames;
     std::uint64_t logged = 0;
@@ -408,11 +434,13 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
     }
     j["frames"] = frames;
     j["frames_logged"] = fwsum["log"].value("frames_written", logged);
-    // Every latched fault holds the arms (docs/safety.md); the hold ticks are the firmware's.
-    const auto latches = static_cast<std::int64_t>(fwsum["faults"].size());
-    j["safe_stops"] = latches;
-    j["safe_stop_detail"] = {{"fault_latches", latches},
-                             {"hold_cycles", fwsum.value("hold_cycles", std::uint64_t{0})}};
+    if (!joined) {
+      // Every latched fault holds the arms (docs/safety.md); the hold ticks are the firmware's.
+      const auto latches = static_cast<std::int64_t>(fwsum["faults"].size());
+      j["safe_stops"] = latches;
+      j["safe_stop_detail"] = {{"fault_latches", latches},
+                               {"hold_cycles", fwsum.value("hold_cycles", std::uint64_t{0})}};
+    }
     j["firmware"] = fwsum;
   }
   std::ofstream o(dir / "summary.json");

@@ -252,15 +252,21 @@ void trace_header(std::FILE* f) {
 }
 
 void trace_row(std::FILE* f, const TickInput& in, const TickDerived& d) {
-  const firmware::CycleRecord& rec = *in.record;
-  const auto& arm = rec.control.arm;
-  std::fprintf(f, "%.3f,%.6g,%.6g,%s,%s,", in.t_s, arm[0].cdf, arm[1].cdf, csm_name(arm[0].state),
-               csm_name(arm[1].state));
-  put_cs(f, arm[0].cs);
-  std::fputc(',', f);
-  put_cs(f, arm[1].cs);
-  std::fprintf(f, ",%d,%d,%d", arm[0].modified ? 1 : 0, arm[1].modified ? 1 : 0,
-               in.suspended ? 1 : 0);
+  // Without the firmware's record (a real-time sample no firmware row matched) its cells are
+  // empty; the world's are written as always.
+  const firmware::CycleRecord* rec = in.record;
+  if (rec != nullptr) {
+    const auto& arm = rec->control.arm;
+    std::fprintf(f, "%.3f,%.6g,%.6g,%s,%s,", in.t_s, arm[0].cdf, arm[1].cdf, csm_name(arm[0].state),
+                 csm_name(arm[1].state));
+    put_cs(f, arm[0].cs);
+    std::fputc(',', f);
+    put_cs(f, arm[1].cs);
+    std::fprintf(f, ",%d,%d,%d", arm[0].modified ? 1 : 0, arm[1].modified ? 1 : 0,
+                 in.suspended ? 1 : 0);
+  } else {
+    std::fprintf(f, "%.3f,,,,,,,,,%d", in.t_s, in.suspended ? 1 : 0);
+  }
   for (int a = 0; a < 2; ++a) {
     const auto ai = static_cast<std::size_t>(a);
     for (int j = 0; j < kJoints; ++j)
@@ -268,20 +274,30 @@ void trace_row(std::FILE* f, const TickInput& in, const TickDerived& d) {
     for (int j = 0; j < kJoints; ++j)
       std::fprintf(f, ",%.6f", in.qd_sent[ai](j));
   }
-  std::fprintf(f, ",%u", static_cast<unsigned>(rec.faults));
+  if (rec != nullptr) {
+    std::fprintf(f, ",%u", static_cast<unsigned>(rec->faults));
+  } else {
+    std::fputc(',', f);
+  }
   if (std::isfinite(in.min_distance_m)) {
     std::fprintf(f, ",%.4f", in.min_distance_m);
   } else {
     std::fputc(',', f);
   }
   std::fprintf(f, ",%d,%d,", in.skill_number[0], in.skill_number[1]);
-  for (int a = 0; a < 2; ++a) {
-    for (int i = 0; i < kTaskDim; ++i)
-      std::fputc((arm[static_cast<std::size_t>(a)].returns_mask & (1u << i)) != 0 ? '1' : '0', f);
-    std::fputc(',', f);
+  if (rec != nullptr) {
+    const auto& arm = rec->control.arm;
+    for (int a = 0; a < 2; ++a) {
+      for (int i = 0; i < kTaskDim; ++i)
+        std::fputc((arm[static_cast<std::size_t>(a)].returns_mask & (1u << i)) != 0 ? '1' : '0', f);
+      std::fputc(',', f);
+    }
+    std::fprintf(f, "%s,%s,%u,%d", reaction_name(rec->reaction[0]), reaction_name(rec->reaction[1]),
+                 static_cast<unsigned>(rec->control.qp_relaxation),
+                 rec->control.qp_fallback ? 1 : 0);
+  } else {
+    std::fputs(",,,,,", f);
   }
-  std::fprintf(f, "%s,%s,%u,%d", reaction_name(rec.reaction[0]), reaction_name(rec.reaction[1]),
-               static_cast<unsigned>(rec.control.qp_relaxation), rec.control.qp_fallback ? 1 : 0);
   for (int a = 0; a < 2; ++a) {
     const auto ai = static_cast<std::size_t>(a);
     for (int j = 0; j < kJoints; ++j)

@@ -155,7 +155,8 @@ class SummaryAccumulator {
   std::uint32_t prev_faults_ = 0;
 };
 
-/// trace.csv (docs/scenarios.md): the header line and one row per tick.
+/// trace.csv (docs/scenarios.md): the header line and one row per tick. A row whose
+/// `in.record` is null has empty cells where the firmware's record would go.
 void trace_header(std::FILE* f);
 void trace_row(std::FILE* f, const TickInput& in, const TickDerived& d);
 
