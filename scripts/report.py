@@ -208,6 +208,9 @@ def fmt_dist(v):
 
 
 def relaxed_sum(rc):
+    """None when not known (a real-time run whose firmware trace could not be joined)."""
+    if rc is None:
+        return None
     return sum(rc[a][c] for a in ("left", "right") for c in ("null", "soft", "skill"))
 
 
@@ -265,8 +268,9 @@ def headline(s):
         ("joint limit violations", violations(s)),
         ("safe stops / faults", "%d / %s" % (s["safe_stops"],
                                             ", ".join(s["faults"]["firmware_faults"]) or "none")),
-        ("deadline misses, max exec", "%d, %.0f µs at %.2f s (%s, this machine)" %
-         (s["deadline_misses"], s["max_exec_us"], s["max_exec_at_s"], s["mode"])),
+        ("deadline misses, max exec", "%d, %.0f µs at %s (%s, this machine)" %
+         (s["deadline_misses"], s["max_exec_us"], fmt(s.get("max_exec_at_s"), "%.2f s"),
+          s["mode"])),
     ]
     rows = "\n".join("<tr><th>%s</th><td>%s</td></tr>" % (html.escape(k), v) for k, v in items)
     return "<table class=head>%s</table>" % rows
@@ -276,10 +280,11 @@ def relaxed_table(s):
     out = ["<table><tr><th>arm</th><th>null (self-motion)</th><th>soft</th><th>skill</th>"
            "<th>hard pos. error</th><th>hard orient. error</th></tr>"]
     for a in ("left", "right"):
-        rc = s["relaxed_cycles"][a]
+        rc = (s["relaxed_cycles"] or {}).get(a)
+        counts = ["—"] * 3 if rc is None else [str(rc[c]) for c in ("null", "soft", "skill")]
         h = s["hard_constraint_max_error"][a]
-        out.append("<tr><td>%s</td><td>%d</td><td>%d</td><td>%d</td><td>%.2e m</td>"
-                   "<td>%.2e rad</td></tr>" % (a, rc["null"], rc["soft"], rc["skill"],
+        out.append("<tr><td>%s</td><td>%s</td><td>%s</td><td>%s</td><td>%.2e m</td>"
+                   "<td>%.2e rad</td></tr>" % (a, counts[0], counts[1], counts[2],
                                                h["position_m"], h["orientation_rad"]))
     out.append("</table>")
     return "\n".join(out)

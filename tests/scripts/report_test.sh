@@ -56,6 +56,39 @@ grep -q "warning: no report.html: /nonexistent/python3 not found" "$OUT/err3" ||
 grep -q "python3-matplotlib" "$OUT/err3"
 test ! -e "$DIR/report.html" || { echo "report.html without python"; exit 1; }
 
+# a real-time run's outputs: some trace rows without the firmware's cells (no firmware tick
+# matched them), and the summary of a run whose firmware trace could not be joined
+# (relaxed_cycles and max_exec_at_s null): the report is still made, with every figure
+RT=$OUT/realtime
+mkdir -p "$RT"
+/usr/bin/python3 - "$DIR" "$RT" <<'PY'
+import csv, json, sys
+src, dst = sys.argv[1:3]
+s = json.load(open(src + "/summary.json"))
+s["mode"], s["bus"] = "realtime", "sim"
+s["relaxed_cycles"] = None
+s["max_exec_at_s"] = None
+json.dump(s, open(dst + "/summary.json", "w"))
+firmware = ["danger_l", "danger_r", "csm_l", "csm_r", "cs_l", "cs_r", "modified_l", "modified_r",
+            "faults", "returns_l", "returns_r", "reaction_l", "reaction_r", "qp_relaxation",
+            "qp_fallback"]
+with open(src + "/trace.csv", newline="") as f, open(dst + "/trace.csv", "w", newline="") as g:
+    r = csv.reader(f)
+    w = csv.writer(g, lineterminator="\n")
+    header = next(r)
+    w.writerow(header)
+    blank = [header.index(c) for c in firmware]
+    for n, row in enumerate(r):
+        if n % 3 == 0 or n < 20:
+            for i in blank:
+                row[i] = ""
+        w.writerow(row)
+PY
+/usr/bin/python3 "$SRC/scripts/report.py" "$RT" --quiet 2>"$OUT/err4" || { cat "$OUT/err4"; exit 1; }
+test -s "$RT/report.html" || { echo "no report.html of a real-time run"; exit 1; }
+test "$(ls "$RT"/*.png | wc -l)" -eq "$(ls "$DIR"/*.png | wc -l)" || { echo "real-time: figures missing"; exit 1; }
+grep -q "realtime" "$RT/report.html"
+
 # report.py on a directory without outputs: exit status 2 with a message
 mkdir -p "$OUT/nothing"
 set +e
