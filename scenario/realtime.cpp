@@ -443,6 +443,17 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
     }
     j["firmware"] = fwsum;
   }
+  const std::uint64_t fw_lost = j["firmware_trace"].value("rows_lost", std::uint64_t{0});
+  if (!joined) {
+    std::fprintf(stderr, "tcss-scenario: warning: the firmware's trace was not joined: %s\n",
+                 fw_trace_error.c_str());
+  } else if (unmatched > 0 || fw_lost > 0) {
+    std::fprintf(stderr,
+                 "tcss-scenario: warning: trace.csv: %lld of %zu rows without a firmware tick "
+                 "(the firmware counted %llu ticks without a row)\n",
+                 static_cast<long long>(unmatched), samples.size(),
+                 static_cast<unsigned long long>(fw_lost));
+  }
   std::ofstream o(dir / "summary.json");
   o << j.dump(2) << "\n";
   if (!o) throw std::runtime_error("cannot write " + (dir / "summary.json").string());

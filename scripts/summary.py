@@ -33,6 +33,11 @@ def main():
         if key in s:
             v = s[key]
             print(f"   {key}: {json.dumps(v)}")
+    if "trace_unmatched_rows" in s:
+        ft = s.get("firmware_trace", {})
+        print(f"   trace: {s['trace_unmatched_rows']} of {s.get('ticks')} rows without a firmware "
+              f"tick; firmware rows {ft.get('rows')}, lost {ft.get('rows_lost', 0)}"
+              + ("" if ft.get("joined", True) else f" (not joined: {ft.get('error')})"))
     fw_faults = s.get("firmware", {}).get("faults")
     faults = s.get("faults", {})
     if fw_faults:
