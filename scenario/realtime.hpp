@@ -27,8 +27,9 @@ struct RealtimeOptions {
 
 /// Runs `s` in real time and writes into `out_dir`: frames.log (the firmware's log of the three
 /// buses), trace.csv (the world's samples joined with the firmware's per-tick trace, lockstep's
-/// columns), summary.json, and firmware/ (the firmware's own summary.json, trace.csv and output). Throws std::runtime_error when the run cannot start (a file,
-/// a bus, the firmware binary) or the outputs cannot be written.
+/// columns), summary.json, and firmware/ (the firmware's own summary.json, trace.csv and output).
+/// Throws std::runtime_error when the run cannot start (a file, a bus, the firmware binary) or the
+/// outputs cannot be written.
 RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std::string& out_dir);
 
 /// tcss-firmware next to the running binary (…/bin/tcss-scenario → …/bin/tcss-firmware), else
