@@ -362,6 +362,9 @@ Vec3 repulsive_vector(const CdfSample& sample) noexcept {
 void link_force(const LinkSegment& link, std::span<const Vec3> obstacles, double k1,
                 LinkForce& out) noexcept {
   out = LinkForce{};
+  // No obstacle: no danger, and nothing of the link's field is needed (most ticks of a cell
+  // without people; the result is LinkForce{} either way).
+  if (obstacles.empty()) return;
   const LinkPre pre =
       precompute(link.r_start_m, link.v_start_mps, link.r_end_m, link.v_end_mps, k1);
   for (std::size_t j = 0; j < obstacles.size(); ++j) {

@@ -163,9 +163,12 @@ SwivelAngle swivel_jacobian(const Vec3& r_shoulder_m, const Vec3& r_elbow_m, con
   return out;
 }
 
-KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_rad,
-                                        const JointVec& qdot_radps, ArmKinematics& out) noexcept {
+KinematicsStatus compute_arm_kinematics(
+    const ArmModel& arm, const JointVec& q_rad, const JointVec& qdot_radps, ArmKinematics& out,
+    KinematicsParts parts, std::array<Eigen::Isometry3d, kLinks>* T_world_link) noexcept {
   if (!q_rad.allFinite() || !qdot_radps.allFinite()) return KinematicsStatus::kNonFiniteInput;
+  const bool all = parts == KinematicsParts::kAll;
+  const bool geometry_only = parts == KinematicsParts::kGeometry;
 
   // Forward kinematics: joint i frame = parent * T_parent_joint(i) * Rot(axis_i, q_i).
   std::array<Vec3, kPoints> r_m;      // joint frame origins, then the TCP
@@ -179,6 +182,13 @@ KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_r
     r_m[static_cast<std::size_t>(i)] = t;
     z_world[static_cast<std::size_t>(i)] = R * j.axis;
     rotate_about_axis(R, j.axis, q_rad(i));
+    if (T_world_link != nullptr) {
+      // The same R and t as compute_link_frames: the link frames come for free.
+      Eigen::Isometry3d& T = (*T_world_link)[static_cast<std::size_t>(i)];
+      T.linear() = R;
+      T.translation() = t;
+      T.makeAffine();
+    }
   }
   const Vec3 r_tcp = t + R * arm.T_last_tcp.translation();
   const Mat3 R_tcp = R * arm.T_last_tcp.linear();
@@ -186,9 +196,15 @@ KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_r
 
   // Linear-velocity Jacobian of point k: column j = z_j x (r_k - r_j) for the joints before
   // it (j < k), zero for the others (joint k passes through its own origin).
+  // kTask needs only the points of the TCP and of the swivel angle's joints.
+  const auto s = static_cast<std::size_t>(arm.swivel.shoulder);
+  const auto e = static_cast<std::size_t>(arm.swivel.elbow);
+  const auto w = static_cast<std::size_t>(arm.swivel.wrist);
   std::array<PointJacobian, kPoints> J_points;
   for (int k = 0; k < kPoints; ++k) {
-    PointJacobian& J = J_points[static_cast<std::size_t>(k)];
+    const auto uk = static_cast<std::size_t>(k);
+    if (geometry_only || (!all && k != kJoints && uk != s && uk != e && uk != w)) continue;
+    PointJacobian& J = J_points[uk];
     const Vec3& r_k = r_m[static_cast<std::size_t>(k)];
     for (int j = 0; j < kJoints; ++j) {
       if (j < k) {
@@ -206,7 +222,7 @@ KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_r
   std::array<Vec3, kPoints> v_mps;
   Vec3 omega = Vec3::Zero();
   Vec3 moment = Vec3::Zero();
-  for (int k = 0; k < kPoints; ++k) {
+  for (int k = 0; all && k < kPoints; ++k) {
     const auto uk = static_cast<std::size_t>(k);
     v_mps[uk] = omega.cross(r_m[uk]) - moment;
     if (k < kJoints) {
@@ -218,20 +234,25 @@ KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_r
 
   // Link segments: link i from joint i's origin to joint i+1's origin (link 7 to the TCP), the
   // tips of eq. (3.4) with their velocities and the Jacobians of eq. (3.9).
-  for (int i = 0; i < kLinks; ++i) {
+  for (int i = 0; (all || geometry_only) && i < kLinks; ++i) {
     const auto ui = static_cast<std::size_t>(i);
     LinkSegment& link = out.links[ui];
     link.r_start_m = r_m[ui];
     link.r_end_m = r_m[ui + 1];
+    link.radius_m = arm.link_radius_m[ui];
+    if (geometry_only) continue;
     link.J_start = J_points[ui];
     link.J_end = J_points[ui + 1];
     link.v_start_mps = v_mps[ui];
     link.v_end_mps = v_mps[ui + 1];
-    link.radius_m = arm.link_radius_m[ui];
   }
 
   out.T_world_tcp.linear() = R_tcp;
   out.T_world_tcp.translation() = r_tcp;
+  out.r_shoulder_m = r_m[s];
+  out.r_elbow_m = r_m[e];
+  out.r_wrist_m = r_m[w];
+  if (geometry_only) return KinematicsStatus::kOk;
 
   // Geometric TCP Jacobian: linear rows z_j x (r_tcp - r_j), angular rows z_j.
   out.J_tcp.topRows<3>() = J_points[kJoints];
@@ -240,12 +261,6 @@ KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_r
 
   // Swivel angle, eq. (2.1), from the origins of the configured shoulder, elbow and wrist
   // joints; z is the arm base's z axis.
-  const auto s = static_cast<std::size_t>(arm.swivel.shoulder);
-  const auto e = static_cast<std::size_t>(arm.swivel.elbow);
-  const auto w = static_cast<std::size_t>(arm.swivel.wrist);
-  out.r_shoulder_m = r_m[s];
-  out.r_elbow_m = r_m[e];
-  out.r_wrist_m = r_m[w];
   const Vec3 z_base = arm.T_world_base.linear().col(2);
   JointRow sw_row;
   const SwivelAngle sw = swivel_jacobian(r_m[s], r_m[e], r_m[w], z_base, J_points[s], J_points[e],

@@ -46,12 +46,28 @@ enum class KinematicsStatus : std::uint8_t {
 /// angle counts as degenerate.
 inline constexpr double kSwivelDegenerateRadiusMetres = 1e-6;
 
+/// What compute_arm_kinematics fills.
+enum class KinematicsParts : std::uint8_t {
+  kAll,  ///< everything in ArmKinematics
+  /// The TCP and task quantities only (T_world_tcp, x_task, J_task, J_tcp and the swivel
+  /// points), bit for bit as kAll computes them; `links` is left unchanged. For poses whose
+  /// link segments nobody reads (a reference pose, a finite-difference step).
+  kTask,
+  /// The link segments' ends and radii, the TCP pose and the swivel points only (what the
+  /// known-obstacle filter and a pose check read), bit for bit as kAll; the Jacobians, tip
+  /// velocities and task coordinates are left unchanged, and the swivel angle is not checked
+  /// (the status is kOk or kNonFiniteInput).
+  kGeometry,
+};
+
 /// Forward kinematics, link segments, tip velocities, all Jacobians of one arm (world frame).
-/// On kNonFiniteInput `out` is left unchanged.
+/// On kNonFiniteInput `out` is left unchanged. `T_world_link`, when given, also receives the
+/// link frames of compute_link_frames (the same values, from the same pass).
 /// @rt_safe
-[[nodiscard]] KinematicsStatus compute_arm_kinematics(const ArmModel& arm, const JointVec& q_rad,
-                                                      const JointVec& qdot_radps,
-                                                      ArmKinematics& out) noexcept;
+[[nodiscard]] KinematicsStatus compute_arm_kinematics(
+    const ArmModel& arm, const JointVec& q_rad, const JointVec& qdot_radps, ArmKinematics& out,
+    KinematicsParts parts = KinematicsParts::kAll,
+    std::array<Eigen::Isometry3d, kLinks>* T_world_link = nullptr) noexcept;
 
 /// Both arms (index = Arm). Returns one status per arm.
 /// @rt_safe

@@ -63,10 +63,11 @@ bool QpInputBuilder::build(const RobotModel& model, const std::array<JointVec, k
     status_[ai] = compute_arm_kinematics(arm, q_k[ai], qd_k[ai], now_[ai]);
     if (status_[ai] == KinematicsStatus::kNonFiniteInput) return false;
     const JointVec q_ahead = q_k[ai] + h * qd_k[ai];
-    if (compute_arm_kinematics(arm, q_ahead, zero, ahead_[ai]) ==
+    // The step ahead and the reference need the task quantities only (Jdot, x_ref, R_ref).
+    if (compute_arm_kinematics(arm, q_ahead, zero, ahead_[ai], KinematicsParts::kTask) ==
             KinematicsStatus::kNonFiniteInput ||
-        compute_arm_kinematics(arm, ref[ai].q_ic, ref[ai].qd_ic, ref_[ai]) ==
-            KinematicsStatus::kNonFiniteInput ||
+        compute_arm_kinematics(arm, ref[ai].q_ic, ref[ai].qd_ic, ref_[ai],
+                               KinematicsParts::kTask) == KinematicsStatus::kNonFiniteInput ||
         !ref[ai].qdd_ic.allFinite()) {
       return false;
     }

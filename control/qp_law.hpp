@@ -201,6 +201,8 @@ class QpInputBuilder {
   [[nodiscard]] const ArmKinematics& now(int arm) const noexcept {
     return now_[static_cast<std::size_t>(arm)];
   }
+  /// The kinematics at the reference: task quantities only (KinematicsParts::kTask; its
+  /// `links` are not filled).
   [[nodiscard]] const ArmKinematics& reference(int arm) const noexcept {
     return ref_[static_cast<std::size_t>(arm)];
   }

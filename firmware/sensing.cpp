@@ -36,15 +36,21 @@ void SensingStage::process(const ir::IrBoardsRx& rx,
                            const std::array<control::JointVec, control::kArms>& q_meas,
                            const std::array<control::ArmKinematics, control::kArms>& arms,
                            std::int64_t t_tick_ns, ObstacleSet& out) noexcept {
-  start_set(t_tick_ns, out);
   // T_DH,i^R of eq. (5.23) for every link of both arms, at the measured pose (the robot model
   // carries T_w^R as each arm's base transform, so these frames are already in the world).
-  std::array<std::array<Eigen::Isometry3d, control::kLinks>, control::kArms> T{};
+  LinkFrames T{};
   for (int a = 0; a < control::kArms; ++a) {
     (void)control::compute_link_frames(model_.arms[static_cast<std::size_t>(a)],
                                        q_meas[static_cast<std::size_t>(a)],
                                        T[static_cast<std::size_t>(a)]);
   }
+  process(rx, T, arms, t_tick_ns, out);
+}
+
+void SensingStage::process(const ir::IrBoardsRx& rx, const LinkFrames& T,
+                           const std::array<control::ArmKinematics, control::kArms>& arms,
+                           std::int64_t t_tick_ns, ObstacleSet& out) noexcept {
+  start_set(t_tick_ns, out);
   for (int i = 0; i < rx.readings(); ++i) {
     const ir::TimedReading& tr = rx.reading(i);
     ++out.readings;

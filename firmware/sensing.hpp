@@ -70,6 +70,15 @@ class SensingStage {
                const std::array<control::ArmKinematics, control::kArms>& arms,
                std::int64_t t_tick_ns, ObstacleSet& out) noexcept;
 
+  /// The link frames of both arms at the measured pose (control::compute_link_frames).
+  using LinkFrames = std::array<std::array<Eigen::Isometry3d, control::kLinks>, control::kArms>;
+
+  /// @rt_safe As above, with the link frames at q_meas already computed (the kinematics' pass
+  /// over the joints gives them: control::compute_arm_kinematics).
+  void process(const drivers::ir_board::IrBoardsRx& rx, const LinkFrames& T,
+               const std::array<control::ArmKinematics, control::kArms>& arms,
+               std::int64_t t_tick_ns, ObstacleSet& out) noexcept;
+
   /// @rt_safe Starts `out` as the empty set of tick t_tick_ns (process() does this first).
   void start_set(std::int64_t t_tick_ns, ObstacleSet& out) noexcept;
 

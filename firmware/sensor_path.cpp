@@ -73,8 +73,17 @@ void SensorPath::run(std::int64_t t_due_ns, const drivers::JointStreamRx& feedba
         qdot_[static_cast<std::size_t>(a)](j) = s.qdot_rad_s(j);
       }
     }
-    (void)control::compute_robot_kinematics(model_, q_, qdot_, kin_);
-    stage_.process(rx_, q_, kin_, t_due_ns, set_);
+    // One pass over each arm's joints gives its link segments (for the known-obstacle filter)
+    // and its link frames (for placing the spots); nothing here reads Jacobians.
+    for (int a = 0; a < control::kArms; ++a) {
+      const auto ua = static_cast<std::size_t>(a);
+      if (control::compute_arm_kinematics(model_.arms[ua], q_[ua], qdot_[ua], kin_[ua],
+                                          control::KinematicsParts::kGeometry, &frames_[ua]) ==
+          control::KinematicsStatus::kNonFiniteInput) {
+        (void)control::compute_link_frames(model_.arms[ua], q_[ua], frames_[ua]);
+      }
+    }
+    stage_.process(rx_, frames_, kin_, t_due_ns, set_);
   } else {
     // Without a measured pose no reading can be placed in the world (eq. 5.23).
     const std::uint16_t n = static_cast<std::uint16_t>(rx_.readings());

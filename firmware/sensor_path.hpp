@@ -52,7 +52,8 @@ class SensorPath {
   void stamp_publish(std::int64_t t_ns) noexcept { set_.t_publish_ns = t_ns; }
   /// The tick's obstacle set (valid after run()).
   [[nodiscard]] const ObstacleSet& obstacles() const noexcept { return set_; }
-  /// The arms' kinematics at the measured pose used for the set (valid when have_pose()).
+  /// The arms' kinematics at the measured pose used for the set (valid when have_pose()): link
+  /// segments and TCP pose only (control::KinematicsParts::kGeometry).
   [[nodiscard]] const std::array<control::ArmKinematics, control::kArms>& arm_kinematics()
       const noexcept {
     return kin_;
@@ -86,6 +87,7 @@ class SensorPath {
   std::array<control::JointVec, control::kArms> q_{};
   std::array<control::JointVec, control::kArms> qdot_{};
   std::array<control::ArmKinematics, control::kArms> kin_{};
+  SensingStage::LinkFrames frames_{};
   ObstacleSet set_{};
   bool started_ = false;
   bool have_pose_ = false;

@@ -43,6 +43,18 @@ bool is_blank(char c) noexcept {
   return c == ' ' || c == '\t';
 }
 
+// Index of the first blank at or after `from` (<= s.size()), or s.size(): memchr instead of
+// a loop over the characters (a CAN FD frame token is some 130 characters long).
+std::size_t next_blank(std::string_view s, std::size_t from) noexcept {
+  const char* const base = s.data();
+  std::size_t end = s.size();
+  if (const void* sp = std::memchr(base + from, ' ', end - from); sp != nullptr)
+    end = static_cast<std::size_t>(static_cast<const char*>(sp) - base);
+  if (const void* tab = std::memchr(base + from, '\t', end - from); tab != nullptr)
+    end = static_cast<std::size_t>(static_cast<const char*>(tab) - base);
+  return end;
+}
+
 // Fills `issue` and returns kError; `column0` is the 0-based index of the offending character.
 [[gnu::format(printf, 4, 5)]] CandumpLineKind fail(CandumpIssue& issue, CandumpError e,
                                                    std::size_t column0, const char* fmt,
@@ -212,8 +224,7 @@ CandumpLineKind parse_candump_line(std::string_view line, CandumpLine& out,
   while (i < n && is_blank(line[i]))
     ++i;
   const std::size_t if_begin = i;
-  while (i < n && !is_blank(line[i]))
-    ++i;
+  i = next_blank(line, i);
   const std::string_view iface = line.substr(if_begin, i - if_begin);
   if (iface.find('#') != std::string_view::npos) {
     return fail(issue, E::kMissingInterface, if_begin,
@@ -242,8 +253,7 @@ CandumpLineKind parse_candump_line(std::string_view line, CandumpLine& out,
                 shown_len(iface), iface.data());
   }
   const std::size_t fs = i;
-  while (i < n && !is_blank(line[i]))
-    ++i;
+  i = next_blank(line, i);
   const std::size_t fe = i;
   const std::string_view tok = line.substr(fs, fe - fs);
   if (tok.find(':') != std::string_view::npos) {

@@ -340,6 +340,71 @@ TEST_F(Kinematics, GivenBothArmsWhenComputedThenSameAsOneByOneAndNoHeapUsed) {
   }
 }
 
+// The partial computations are the full one's values bit for bit (the replay of a recording
+// compares outputs byte for byte), and the link frames from the same pass are
+// compute_link_frames' own.
+TEST_F(Kinematics, GivenPartsWhenComputedThenBitForBitTheFullValuesAndLinkFrames) {
+  std::mt19937 rng(kBaseSeed + 11u);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int a = 0; a < kArms; ++a) {
+    const ArmModel& arm = model_.arms[static_cast<std::size_t>(a)];
+    for (int c = 0; c < kConfigsPerArm; ++c) {
+      const JointVec q = random_q(arm, rng);
+      JointVec qdot;
+      for (int j = 0; j < kJoints; ++j)
+        qdot(j) = u(rng);
+      const ArmKinematics full = fk(arm, q, qdot);
+      // GIVEN outputs filled with a marker the partial computations must not overwrite
+      ArmKinematics task;
+      ArmKinematics geo;
+      for (ArmKinematics* k : {&task, &geo}) {
+        for (LinkSegment& l : k->links) {
+          l.J_start.setConstant(7.0);
+          l.r_start_m.setConstant(7.0);
+        }
+        k->J_task.setConstant(7.0);
+      }
+      std::array<Eigen::Isometry3d, kLinks> T_pass;
+      std::array<Eigen::Isometry3d, kLinks> T_ref;
+      const KinematicsStatus st =
+          compute_arm_kinematics(arm, q, qdot, task, KinematicsParts::kTask, &T_pass);
+      const KinematicsStatus sg =
+          compute_arm_kinematics(arm, q, qdot, geo, KinematicsParts::kGeometry);
+      ASSERT_EQ(compute_link_frames(arm, q, T_ref), KinematicsStatus::kOk);
+      EXPECT_EQ(st, compute_arm_kinematics(arm, q, qdot, geo, KinematicsParts::kAll));
+      EXPECT_NE(sg, KinematicsStatus::kNonFiniteInput);
+      // THEN the task quantities are the full ones, the links untouched (kTask)
+      EXPECT_EQ(task.T_world_tcp.matrix(), full.T_world_tcp.matrix());
+      EXPECT_EQ(task.x_task, full.x_task);
+      EXPECT_EQ(task.J_task, full.J_task);
+      EXPECT_EQ(task.J_tcp, full.J_tcp);
+      EXPECT_EQ(task.links[0].r_start_m, Vec3::Constant(7.0));
+      for (int i = 0; i < kLinks; ++i) {
+        const auto ui = static_cast<std::size_t>(i);
+        EXPECT_EQ(T_pass[ui].matrix(), T_ref[ui].matrix()) << "link " << i;
+      }
+    }
+  }
+  // AND kGeometry gives the segments and the TCP pose, and leaves the Jacobians alone
+  ArmKinematics geo;
+  geo.links[2].J_start.setConstant(7.0);
+  geo.J_task.setConstant(7.0);
+  std::mt19937 rng2(kBaseSeed + 12u);
+  const JointVec q = random_q(model_.arms[0], rng2);
+  const ArmKinematics full = fk(model_.arms[0], q, JointVec::Constant(0.4));
+  (void)compute_arm_kinematics(model_.arms[0], q, JointVec::Constant(0.4), geo,
+                               KinematicsParts::kGeometry);
+  for (int i = 0; i < kLinks; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    EXPECT_EQ(geo.links[ui].r_start_m, full.links[ui].r_start_m);
+    EXPECT_EQ(geo.links[ui].r_end_m, full.links[ui].r_end_m);
+    EXPECT_EQ(geo.links[ui].radius_m, full.links[ui].radius_m);
+  }
+  EXPECT_EQ(geo.T_world_tcp.matrix(), full.T_world_tcp.matrix());
+  EXPECT_EQ(geo.links[2].J_start, PointJacobian::Constant(7.0));
+  EXPECT_EQ(geo.J_task, TaskJacobian::Constant(7.0));
+}
+
 TEST(AllocCounter, GivenAHeapAllocationWhenCountedThenSeen) {
   // The counter itself must be able to fail the test above.
   const test::AllocCounter counter;
