@@ -35,8 +35,9 @@ std::int64_t to_ns(const timespec& ts) noexcept {
 }
 
 /// @rt_safe realtime - monotonic, sampled now (the realtime read bracketed by two monotonic
-/// reads; the midpoint is taken as its monotonic instant). Also returns the monotonic time.
-std::int64_t realtime_offset_ns(std::int64_t& now_mono_ns) noexcept {
+/// reads; the midpoint is taken as its monotonic instant). Also returns the monotonic time and
+/// the bracket's width, the sample's uncertainty.
+std::int64_t realtime_offset_ns(std::int64_t& now_mono_ns, std::int64_t& bracket_ns) noexcept {
   timespec m0{}, rt{}, m1{};
   clock_gettime(CLOCK_MONOTONIC, &m0);
   clock_gettime(CLOCK_REALTIME, &rt);
@@ -44,8 +45,12 @@ std::int64_t realtime_offset_ns(std::int64_t& now_mono_ns) noexcept {
   const std::int64_t a = to_ns(m0);
   const std::int64_t b = to_ns(m1);
   now_mono_ns = b;
+  bracket_ns = b - a;
   return to_ns(rt) - (a + (b - a) / 2);
 }
+
+/// A sample of the clock offset is taken when its bracket is at most this wide.
+constexpr std::int64_t kTightBracketNs = 20'000;
 
 /// Symbolic name of the errnos open() can meet, for the error sentence.
 const char* errno_name(int err) noexcept {
@@ -329,6 +334,10 @@ bool SocketCanBus::decode_rx(std::size_t i, std::size_t nbytes, int msg_flags,
     out.t_rx_ns = now_ns;
     ++no_stamp_;
   }
+  // Frames leave a socket in the order they arrived: their times never go backwards, whatever
+  // an update of the clock offset did.
+  if (out.t_rx_ns < last_rx_ns_) out.t_rx_ns = last_rx_ns_;
+  last_rx_ns_ = out.t_rx_ns;
   ++stats_.rx_frames;
   return true;
 }
@@ -336,6 +345,18 @@ bool SocketCanBus::decode_rx(std::size_t i, std::size_t nbytes, int msg_flags,
 void SocketCanBus::record_rx_error(int err) noexcept {
   last_errno_ = err;
   ++stats_.rx_errors;
+}
+
+std::int64_t SocketCanBus::stamp_offset(std::int64_t& now_ns) noexcept {
+  std::int64_t bracket = 0;
+  const std::int64_t sample = realtime_offset_ns(now_ns, bracket);
+  // A preempted read (a loaded machine, a virtual CPU descheduled) puts the midpoint off by up
+  // to half the bracket, and converted stamps would jump back and forth between receives.
+  if (bracket <= kTightBracketNs || offset_at_ns_ == 0 || now_ns - offset_at_ns_ > kNsPerS) {
+    offset_ns_ = sample;
+    offset_at_ns_ = now_ns;
+  }
+  return offset_ns_;
 }
 
 IoResult SocketCanBus::try_receive(CanFrame& frame) noexcept {
@@ -354,7 +375,7 @@ IoResult SocketCanBus::try_receive(CanFrame& frame) noexcept {
       return IoResult::kError;
     }
     std::int64_t now_ns = 0;
-    const std::int64_t offset_ns = realtime_offset_ns(now_ns);
+    const std::int64_t offset_ns = stamp_offset(now_ns);
     if (decode_rx(0, static_cast<std::size_t>(n), msgs_[0].msg_hdr.msg_flags, offset_ns, now_ns,
                   frame)) {
       return IoResult::kOk;
@@ -382,7 +403,7 @@ IoResult SocketCanBus::receive_batch(CanFrame* frames, std::size_t max, std::siz
     return IoResult::kError;
   }
   std::int64_t now_ns = 0;
-  const std::int64_t offset_ns = realtime_offset_ns(now_ns);
+  const std::int64_t offset_ns = stamp_offset(now_ns);
   for (int i = 0; i < r; ++i) {
     const auto k = static_cast<std::size_t>(i);
     if (decode_rx(k, msgs_[k].msg_len, msgs_[k].msg_hdr.msg_flags, offset_ns, now_ns,

@@ -92,6 +92,10 @@ class SocketCanBus final : public CanBus {
   [[nodiscard]] const char* error_message() const noexcept { return message_; }
   /// Frames delivered without a kernel timestamp (t_rx_ns fell back to the read time).
   [[nodiscard]] std::uint64_t frames_without_kernel_stamp() const noexcept { return no_stamp_; }
+  /// @rt_safe realtime − monotonic for converting kernel stamps, sampled now; a sample whose
+  /// monotonic bracket is loose (the thread was preempted between the clock reads) is not
+  /// taken unless the kept one is over a second old. Sets now_ns (monotonic).
+  [[nodiscard]] std::int64_t stamp_offset(std::int64_t& now_ns) noexcept;
 
  private:
   // Raw buffer of one frame as the kernel moves it (struct canfd_frame, 72 bytes) plus its
@@ -116,6 +120,11 @@ class SocketCanBus final : public CanBus {
   std::uint32_t last_ovfl_ = 0;  // last SO_RXQ_OVFL value (kernel counter, wraps at 2^32)
   int last_errno_ = 0;
   std::uint64_t no_stamp_ = 0;
+  /// The kernel stamps on CLOCK_REALTIME; realtime − monotonic as last sampled with a tight
+  /// bracket (stamp_offset()), and the last stamp handed out (stamps never go backwards).
+  std::int64_t offset_ns_ = 0;
+  std::int64_t offset_at_ns_ = 0;
+  std::int64_t last_rx_ns_ = 0;
   CanBusStats stats_{};
   char name_[16] = {};
   char message_[256] = {};
