@@ -68,22 +68,21 @@ bool heads_into(const Vec3& spot, const Vec3& dir, const Vec3& core_nearest,
   return dir.dot(away) < 0.0;
 }
 
-bool intersects(const CapsuleShape& probe, const void* body, ccd_support_fn support) noexcept {
+// libccd's GJK: does the probe (support function probe_support) meet the body?
+bool gjk_intersect(const void* probe, ccd_support_fn probe_support, const void* body,
+                   ccd_support_fn support) noexcept {
   ccd_t ccd;
   CCD_INIT(&ccd);
-  ccd.support1 = support_capsule;
+  ccd.support1 = probe_support;
   ccd.support2 = support;
   ccd.max_iterations = 64;
-  return ccdGJKIntersect(&probe, body, &ccd) != 0;
+  return ccdGJKIntersect(probe, body, &ccd) != 0;
 }
-
-bool intersects(const SphereShape& s, const void* body, ccd_support_fn support) noexcept {
-  ccd_t ccd;
-  CCD_INIT(&ccd);
-  ccd.support1 = support_sphere;
-  ccd.support2 = support;
-  ccd.max_iterations = 64;
-  return ccdGJKIntersect(&s, body, &ccd) != 0;
+bool intersects(const CapsuleShape& probe, const void* body, ccd_support_fn support) noexcept {
+  return gjk_intersect(&probe, support_capsule, body, support);
+}
+bool intersects(const SphereShape& probe, const void* body, ccd_support_fn support) noexcept {
+  return gjk_intersect(&probe, support_sphere, body, support);
 }
 
 }  // namespace

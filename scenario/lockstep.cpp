@@ -259,10 +259,8 @@ RunSummary run_lockstep(const Scenario& s, const std::string& out_dir) {
     sum.nominal_completion_time_s = sum.completion_time_s;
   for (std::size_t i = 0; i < s.drops.size(); ++i)
     sum.frames_dropped_by_fault.push_back(w.frames_dropped(i));
-  for (std::size_t b = 0; b < 3; ++b) {
-    const firmware::BusCounters& c = r.cycle.last_record().bus[b];
-    sum.bus_errors[b] = {c.counter_errors, c.crc_errors, c.unknown_id, c.invalid, c.dropped};
-  }
+  for (std::size_t b = 0; b < 3; ++b)
+    sum.bus_errors[b] = r.cycle.last_record().bus[b];
   if (std::fflush(frames.get()) != 0 || std::fflush(trace.get()) != 0)
     throw std::runtime_error("cannot write the outputs in " + out_dir);
   write_json((dir / "summary.json").string(), summary_json(sum, s));

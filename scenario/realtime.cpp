@@ -400,10 +400,12 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
     std::size_t b = 0;
     for (const char* name : {"sensor", "controller", "axes"}) {
       const nlohmann::json& f = fwsum["frames"][name];
-      sum.bus_errors[b++] = {
-          f.value("counter_errors", std::uint64_t{0}), f.value("crc_errors", std::uint64_t{0}),
-          f.value("unknown_id", std::uint64_t{0}), f.value("invalid", std::uint64_t{0}),
-          f.value("dropped", std::uint64_t{0})};
+      firmware::BusCounters& c = sum.bus_errors[b++];
+      c.counter_errors = f.value("counter_errors", std::uint64_t{0});
+      c.crc_errors = f.value("crc_errors", std::uint64_t{0});
+      c.unknown_id = f.value("unknown_id", std::uint64_t{0});
+      c.invalid = f.value("invalid", std::uint64_t{0});
+      c.dropped = f.value("dropped", std::uint64_t{0});
     }
   }
   nlohmann::ordered_json j = summary_json(sum, s);

@@ -435,7 +435,7 @@ nlohmann::ordered_json summary_json(const RunSummary& s, const Scenario& sc) {
   J be;
   const char* const bus_names[3] = {"sensor", "controller", "axes"};
   for (std::size_t b = 0; b < 3; ++b) {
-    const RunSummary::BusErrors& e = s.bus_errors[b];
+    const firmware::BusCounters& e = s.bus_errors[b];
     be[bus_names[b]] = J{{"counter_errors", e.counter_errors},
                          {"crc_errors", e.crc_errors},
                          {"unknown_id", e.unknown_id},

@@ -97,15 +97,9 @@ struct RunSummary {
   std::int64_t fault_ticks = 0;       ///< ticks with a fault bit set
   std::uint64_t frames_logged = 0;
   std::array<std::uint64_t, 3> frames{};  ///< per bus: sensor, controller, axes
-  /// What the firmware counted and dropped per bus (sensor, controller, axes; docs/can-frames.md).
-  struct BusErrors {
-    std::uint64_t counter_errors = 0;
-    std::uint64_t crc_errors = 0;
-    std::uint64_t unknown_id = 0;
-    std::uint64_t invalid = 0;
-    std::uint64_t dropped = 0;
-  };
-  std::array<BusErrors, 3> bus_errors{};
+  /// What the firmware counted and dropped per bus (sensor, controller, axes; docs/can-frames.md);
+  /// summary.json takes its error counts.
+  std::array<firmware::BusCounters, 3> bus_errors{};
   /// Frames lost by each drop fault of the scenario (Scenario::drops, same order).
   std::vector<std::uint64_t> frames_dropped_by_fault;
   control::CsmThresholds thresholds{};
