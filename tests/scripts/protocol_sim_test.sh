@@ -22,7 +22,7 @@ boards_pid=$!
   --axes-bus $axes --duration-s 120 --stale-after-ms 500 --lost-after-ms 2000 \
   --board-stale-after-ms 1000 --board-lost-after-ms 5000 --out "$work/fw" \
   --robot "$src/config/robot/yumi.toml" --cell "$src/config/cell/default.toml" \
-  --ready-file "$work/fw.ready" > "$work/fw.out" 2>&1 &
+  --ready-file "$work/fw.ready" --trace "$work/fw/trace.csv" > "$work/fw.out" 2>&1 &
 fw_pid=$!
 for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
 [ -e "$work/fw.ready" ] || { echo "the firmware did not become ready"; cat "$work/fw.out"; exit 1; }
@@ -42,6 +42,29 @@ grep -E "control:|faults" "$work/fw.out" || true
 grep -q 'skill 1 "222111" start' "$work/irc5.out" || { echo "FAIL: skill 1 not reported"; exit 1; }
 grep -q 'skill 2 "333331" start' "$work/irc5.out" || { echo "FAIL: skill 2 not reported"; exit 1; }
 grep -q 'PROC main ended' "$work/irc5.out" || { echo "FAIL: the program did not end"; exit 1; }
-grep -q ' 0 suspensions' "$work/irc5.out" || { echo "FAIL: the empty cell suspended the task"; exit 1; }
+if ! grep -q ' 0 suspensions' "$work/irc5.out"; then
+  # Keep what a diagnosis needs: the firmware's frames.log replays offline (docs/replay.md)
+  # and its trace says which ticks saw danger, obstacle points or a stale board.
+  keep="$build/Testing/protocol_sim_test.failed"; rm -rf "$keep"; mkdir -p "$keep"
+  cp -r "$work"/* "$keep/"
+  echo "FAIL: the empty cell suspended the task (artefacts kept in $keep)"
+  /usr/bin/python3 - "$work/fw/summary.json" "$work/fw/trace.csv" <<'PY'
+import csv, json, sys
+s = json.load(open(sys.argv[1]))
+print("sensing:", {k: s["sensing"][k] for k in ("obstacle_points", "max_obstacle_points",
+      "max_danger_ticks", "no_pose_readings")}, "boards:",
+      [(b["board"], b["state"], b["frames_lost"]) for b in s["sensing"]["boards"]])
+print("control:", s["control"], "late wake-ups:", s["late_wakeups"],
+      "max wake-up latency us:", s["max_wakeup_latency_us"])
+rows = [r for r in csv.DictReader(open(sys.argv[2]))
+        if float(r["danger_l"]) > 0 or float(r["danger_r"]) > 0 or r["forced_l"] == "1"
+        or r["forced_r"] == "1" or r["obstacle_points"] != "0"]
+print(len(rows), "ticks with danger, obstacle points or a stale board; the first 20:")
+for r in rows[:20]:
+    print(" ", {k: r[k] for k in ("tick", "t_due_ns", "danger_l", "danger_r", "csm_l", "csm_r",
+          "obstacle_points", "forced_l", "forced_r")})
+PY
+  exit 1
+fi
 grep -q 'control: qp' "$work/fw.out" || { echo "FAIL: the firmware did not run the QP law"; cat "$work/fw.out"; exit 1; }
 echo "protocol_sim_test: the task ran to completion against the firmware"
