@@ -63,6 +63,16 @@ void ControlCycle::attach_control(const control::RobotModel& model, const Contro
                                   hal::CanBus* controller_tx) {
   control_ = std::make_unique<ControlStage>(model, cfg);
   controller_tx_ = controller_tx;
+  set_hold_limits(model);
+}
+
+void ControlCycle::set_hold_limits(const control::RobotModel& model) noexcept {
+  // 90 % of each acceleration limit leaves room for the stream's quantisation (one velocity
+  // LSB per tick is 0.25 rad/s²); docs/safety.md.
+  for (int arm = 0; arm < 2; ++arm) {
+    brake_.set_limits(arm, control::kinematic_limits(model.arms[static_cast<std::size_t>(arm)]),
+                      kHoldBrakeShare);
+  }
 }
 
 void ControlCycle::send_answers() noexcept {
@@ -188,11 +198,13 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
         if (send(arm, s)) ++record_.setpoints_forwarded;
       }
     } else if (sv.reaction[arm] == Reaction::kHold) {
-      JointSample s = have_sent_[arm] ? last_sent_[arm] : sp.latest(arm);
-      s.qdot_urad_s.fill(0);
-      s.flags = drivers::kJointHold;
+      // A braking stop from the last set point sent (docs/safety.md); a step to zero velocity
+      // when no robot model is attached.
+      const JointSample s = brake_.next(arm, have_sent_[arm] ? last_sent_[arm] : sp.latest(arm),
+                                        static_cast<double>(cfg_.period_ns) * 1e-9);
       if (send(arm, s)) ++record_.hold_frames;
     }
+    if (sv.reaction[arm] != Reaction::kHold) brake_.release(arm);
   }
   sp.clear_tick();
   axes_.feedback().clear_tick();

@@ -26,6 +26,7 @@
 #include "drivers/controller/controller_link.hpp"
 #include "firmware/control_stage.hpp"
 #include "firmware/frame_tap.hpp"
+#include "firmware/hold_brake.hpp"
 #include "firmware/sensor_path.hpp"
 #include "firmware/supervisor.hpp"
 #include "firmware/telemetry.hpp"
@@ -88,6 +89,10 @@ class ControlCycle {
   void attach_control(const control::RobotModel& model, const ControlStageConfig& cfg,
                       hal::CanBus* controller_tx);
   [[nodiscard]] const ControlStage* control() const noexcept { return control_.get(); }
+  /// Init time: a hold brakes within `model`'s joint limits (docs/safety.md) instead of
+  /// stepping to zero velocity. attach_control() does this; without a control stage call it
+  /// when a robot model is known.
+  void set_hold_limits(const control::RobotModel& model) noexcept;
 
  private:
   void drain_inputs(std::int64_t t_due_ns) noexcept;
@@ -104,6 +109,7 @@ class ControlCycle {
   drivers::controller::ControllerLink controller_;
   drivers::axes::AxesLink axes_;
   SafetySupervisor supervisor_;
+  HoldBrake brake_;  ///< the hold's braking stop; limits set by attach_control()
   std::array<drivers::JointSample, 2> last_sent_{};
   std::array<bool, 2> have_sent_{false, false};
   std::array<std::atomic<std::uint64_t>, kBuses> rx_drops_{};  // written by rx tasks

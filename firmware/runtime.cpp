@@ -141,6 +141,7 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
       cfg.cycle, std::array<RxRing*, kBuses>{&(*rings)[0], &(*rings)[1], &(*rings)[2]}, *axes_tx,
       *telemetry, log.get());
   if (cfg.sensing.enabled) cycle->attach_sensing(cfg.sensing);
+  if (cfg.sensing.enabled && !cfg.control_enabled) cycle->set_hold_limits(cfg.sensing.robot);
   if (cfg.control_enabled) {
     try {
       cycle->attach_control(cfg.sensing.robot, cfg.control, controller_tx.get());

@@ -7,7 +7,9 @@
 //   set point not sendable (tx queue full twice)       → fault tx_failed (reported)
 //   a sensor board of an arm stale (3 periods silent)  → force_max_danger for that arm
 //   ... and lost (silent past 1 s)                     → fault sensor_lost, that arm held, latched
-// Holding means: the last position set point sent to that arm, zero velocity, flag kJointHold.
+// Holding means: a braking stop from the last set point sent to that arm, within its joint
+// limits, flag kJointHold (firmware/hold_brake.hpp; a step to zero velocity at the last
+// position when no robot model is attached).
 // Both arms hold together: the two streams come from one controller and a dual-arm task
 // couples the arms. A latched fault is cleared only by restarting the firmware.
 #pragma once

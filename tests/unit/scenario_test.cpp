@@ -425,14 +425,15 @@ TEST(Scenario, DroppedFramesAreCountedAndALostStreamStopsSafely) {
   EXPECT_TRUE(controller_lost) << jb["faults"].dump();
   EXPECT_GE(b.fault_latches, 1);
   EXPECT_GE(jb["safe_stops"].get<int>(), 1);
-  // The hold is a step to zero velocity at the last position (docs/safety.md): the set-point
-  // stream breaks the acceleration limit on the tick it starts, and only there.
+  // The hold is a braking stop within the joint limits (docs/safety.md): the set-point stream
+  // the axes computer gets keeps position, velocity and acceleration limits throughout.
   const auto& lv = jb["joint_limit_violation_detail"]["sent"];
   for (const char* arm : {"left", "right"}) {
     EXPECT_EQ(lv[arm]["position"], 0) << arm;
     EXPECT_EQ(lv[arm]["velocity"], 0) << arm;
-    EXPECT_GE(jb["joint_limit_violation_detail"]["first_s"][arm].get<double>(), 10.0) << arm;
+    EXPECT_EQ(lv[arm]["acceleration"], 0) << arm;
   }
+  EXPECT_EQ(jb["joint_limit_violations"], 0);
 }
 
 struct BadCase {
