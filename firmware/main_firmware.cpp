@@ -6,9 +6,11 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 
 #include "control/work_cell.hpp"
+#include "firmware/control_tuning.hpp"
 #include "firmware/runtime.hpp"
 #include "firmware/skill_limits.hpp"
 
@@ -59,6 +61,16 @@ options:
                         docs/scenarios.md, not for use next to people.
   --limits FILE         one-sided task limits per arm and skill, [[limit]] tables
                         (docs/skill-limits.md; QP law only; default none)
+  --cdf-low X, --cdf-mid X, --cdf-high X, --hysteresis X
+                        danger thresholds of section 3.2 (defaults 1, 2, 3, 0.1): relax the
+                        null, soft, skill constraints (the last suspends the skill); need
+                        0 <= low < mid < high and 0 <= hysteresis < 1
+  --k1 X                weight of the danger field's terms, eq. (3.3), 0..1 (default 0.5)
+  --obstacle-memory-ms MS  how long a spot's obstacle point stays in the danger field
+                        (default 50)
+  --impedance-m X, --impedance-d X  virtual inertia and damping of eq. (3.10), every
+                        joint (defaults 1, 10)
+  --nullspace-k X       task gain of the null-space law, every row (default 10)
   --no-control          no set-point law and no protocol server: set points always pass
                         through unmodified (also implied by --no-sensors)
   --no-mlock            do not lock memory
@@ -115,6 +127,7 @@ int main(int argc, char** argv) {
   std::string cell_path;
   bool sensors = true;
   bool control_on = true;
+  firmware::ControlTuning tuning;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -209,6 +222,12 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--no-control") {
       control_on = false;
+    } else if (firmware::ControlTuning::is_option(a)) {
+      try {
+        (void)tuning.parse_option(a, value());
+      } catch (const std::invalid_argument& e) {
+        usage_error(e.what());
+      }
     } else if (a == "--no-mlock") {
       cfg.rt.lock_memory = false;
     } else if (a == "--ready-file") {
@@ -219,6 +238,7 @@ int main(int argc, char** argv) {
       usage_error("unknown option '" + a + "'");
     }
   }
+  if (const std::string e = tuning.apply(cfg.control); !e.empty()) usage_error(e);
   if (cfg.cycle.controller_timeouts.lost_after_ns < cfg.cycle.controller_timeouts.stale_after_ns) {
     usage_error("--lost-after-ms must not be shorter than --stale-after-ms");
   }

@@ -6,6 +6,7 @@
 #include "control/toml_fields.hpp"
 
 #include <algorithm>
+#include <cstdio>
 
 namespace tcss::firmware {
 
@@ -180,6 +181,25 @@ control::ModelLoadResult load_skill_limits_file(const std::string& path, SkillLi
   std::string text;
   if (!control::toml_fields::read_file(path, "limits file", text, r)) return r;
   return load_skill_limits_string(text, path, out);
+}
+
+std::string format_skill_limits(const SkillLimits& limits) {
+  std::string out;
+  char buf[160];
+  for (int i = 0; i < limits.count; ++i) {
+    const SkillLimit& e = limits.entries[static_cast<std::size_t>(i)];
+    const Coordinate& c = kCoordinates[static_cast<std::size_t>(e.limit.coordinate)];
+    const char* unit = c.linear ? "_m" : "_rad";
+    std::snprintf(buf, sizeof buf, "[[limit]]\narm = \"%s\"\nskill = %d\ncoordinate = \"%s\"\n",
+                  e.limit.arm == 0 ? "left" : "right", e.skill, c.name);
+    out += buf;
+    std::snprintf(buf, sizeof buf,
+                  "%s%s = %.17g\ndelta%s = %.17g\naccel = %.17g\nspeed = %.17g\n\n",
+                  e.limit.upper ? "max" : "min", unit, e.limit.bound, unit, e.limit.threshold,
+                  e.limit.a_max, e.limit.v_max);
+    out += buf;
+  }
+  return out;
 }
 
 }  // namespace tcss::firmware

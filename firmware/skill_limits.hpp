@@ -44,4 +44,8 @@ struct SkillLimits {
                                                                  const std::string& source_name,
                                                                  SkillLimits& out);
 
+/// The limits as a limits file (docs/skill-limits.md) that loads back to the same values
+/// (17 significant digits); what a scenario's real-time run hands to tcss-firmware --limits.
+[[nodiscard]] std::string format_skill_limits(const SkillLimits& limits);
+
 }  // namespace tcss::firmware

@@ -45,9 +45,13 @@ File open_out(const std::filesystem::path& p) {
   return f;
 }
 
-firmware::ControlStageConfig stage_config(ScenarioLaw law, const firmware::SkillLimits& limits) {
+firmware::ControlStageConfig stage_config(const Scenario& s) {
+  const ScenarioLaw law = s.law;
   firmware::ControlStageConfig c;
-  c.limits = limits;
+  c.limits = s.limits;
+  // [thresholds] and [gains] (checked when the file was read; a scenario built in code is
+  // checked here).
+  if (const std::string e = s.tuning.apply(c); !e.empty()) throw std::invalid_argument(e);
   c.law = law == ScenarioLaw::kNullSpace ? firmware::LawKind::kNullSpace : firmware::LawKind::kQp;
   if (law == ScenarioLaw::kOff) c.response = firmware::DangerResponse::kNone;
   if (law == ScenarioLaw::kStopOnly) c.response = firmware::DangerResponse::kStopOnly;
@@ -96,8 +100,7 @@ void load(const Scenario& s, Rig& r) {
   sc.cell = r.world->cell().cell;
   sc.filter_tolerance_m = r.world->cell().filter_tolerance_m;
   r.cycle.attach_sensing(sc);
-  r.cycle.attach_control(r.world->placed_robot(), stage_config(s.law, s.limits),
-                         r.fw_controller_tx);
+  r.cycle.attach_control(r.world->placed_robot(), stage_config(s), r.fw_controller_tx);
   r.t0_ns = r.clock.now_ns() + kPeriodNs;
   r.world->start(r.t0_ns);
   r.timer.start(r.t0_ns);
@@ -220,7 +223,7 @@ RunSummary run_lockstep(const Scenario& s, const std::string& out_dir) {
   sum.min_distance_m = std::numeric_limits<double>::infinity();
   const World& w = *r.world;
   const sim::Irc5Runtime& irc5 = w.irc5();
-  SummaryAccumulator acc(w.placed_robot(), stage_config(s.law, s.limits).thresholds,
+  SummaryAccumulator acc(w.placed_robot(), stage_config(s).thresholds,
                          static_cast<double>(kPeriodNs) * 1e-9, sum);
   const auto limit = static_cast<std::int64_t>(std::llround(s.duration_s * 1e9 / kPeriodNs));
   const firmware::ControlStage* stage = r.cycle.control();

@@ -228,6 +228,19 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
                                 "--trace",
                                 fw_trace.string(),
                                 "--quiet"};
+  // What the scenario sets beyond the defaults goes to the firmware too: its one-sided limits
+  // (as a limits file beside the firmware's outputs) and its [thresholds] and [gains].
+  if (s.limits.count > 0) {
+    const fs::path limits_file = fw_dir / "limits.toml";
+    std::ofstream lf(limits_file);
+    lf << "# The [[limit]] tables of " << s.file << " (docs/skill-limits.md)\n\n"
+       << firmware::format_skill_limits(s.limits);
+    if (!lf) throw std::runtime_error("cannot write " + limits_file.string());
+    argv.push_back("--limits");
+    argv.push_back(limits_file.string());
+  }
+  for (const std::string& a : s.tuning.firmware_args())
+    argv.push_back(a);
   argv.insert(argv.end(), opt.firmware_args.begin(), opt.firmware_args.end());
   const std::string fw_log = (fw_dir / "firmware.out").string();
   Child child(argv, fw_log);
@@ -334,7 +347,9 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
   // The world's samples and their firmware records go through the same accumulator as in
   // lockstep; a sample without a firmware row counts as an empty record there and has empty
   // firmware cells in trace.csv.
-  SummaryAccumulator acc(world.placed_robot(), control::CsmThresholds{},
+  firmware::ControlStageConfig fw_cfg;  // the thresholds the firmware runs with
+  if (const std::string e = s.tuning.apply(fw_cfg); !e.empty()) throw std::invalid_argument(e);
+  SummaryAccumulator acc(world.placed_robot(), fw_cfg.thresholds,
                          static_cast<double>(kPeriodNs) * 1e-9, sum);
   const firmware::CycleRecord no_record{};
   std::int64_t unmatched = 0;

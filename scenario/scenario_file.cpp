@@ -66,8 +66,55 @@ const toml::node& required(const toml::table& t, const char* key, const std::str
   return *n;
 }
 
+const toml::table& table(const toml::node& n, const char* name) {
+  if (!n.is_table()) fail(n.source(), std::string("'") + name + "' must be a [" + name + "] table");
+  return *n.as_table();
+}
+
+/// [thresholds] and [gains]: each value is checked where it stands; the order of the
+/// thresholds once the table is read (a partial override against the defaults).
+void parse_tuning(const toml::table& root, firmware::ControlTuning& out) {
+  firmware::ControlTuning t;
+  const firmware::ControlStageConfig defaults;
+  if (const toml::node* n = root.get("thresholds")) {
+    const toml::table& tt = table(*n, "thresholds");
+    check_keys(tt, {"cdf_low", "cdf_mid", "cdf_high", "hysteresis"}, "[thresholds]");
+    const std::pair<const char*, std::optional<double> firmware::ControlTuning::*> keys[] = {
+        {"cdf_low", &firmware::ControlTuning::cdf_low},
+        {"cdf_mid", &firmware::ControlTuning::cdf_mid},
+        {"cdf_high", &firmware::ControlTuning::cdf_high},
+        {"hysteresis", &firmware::ControlTuning::hysteresis}};
+    for (const auto& [key, member] : keys) {
+      if (const toml::node* v = tt.get(key))
+        t.*member = number(*v, std::string("[thresholds] ") + key);
+    }
+    firmware::ControlStageConfig c = defaults;
+    if (const std::string e = t.apply(c); !e.empty()) fail(tt.source(), "[thresholds]: " + e);
+  }
+  if (const toml::node* n = root.get("gains")) {
+    const toml::table& gt = table(*n, "gains");
+    check_keys(gt, {"k1", "obstacle_memory_ms", "impedance_m", "impedance_d", "nullspace_k"},
+               "[gains]");
+    const std::pair<const char*, std::optional<double> firmware::ControlTuning::*> keys[] = {
+        {"k1", &firmware::ControlTuning::k1},
+        {"obstacle_memory_ms", &firmware::ControlTuning::obstacle_memory_ms},
+        {"impedance_m", &firmware::ControlTuning::impedance_m},
+        {"impedance_d", &firmware::ControlTuning::impedance_d},
+        {"nullspace_k", &firmware::ControlTuning::nullspace_k}};
+    for (const auto& [key, member] : keys) {
+      const toml::node* v = gt.get(key);
+      if (v == nullptr) continue;
+      t.*member = number(*v, std::string("[gains] ") + key);
+      firmware::ControlStageConfig c = defaults;
+      if (const std::string e = t.apply(c); !e.empty()) fail(v->source(), "[gains] " + e);
+    }
+  }
+  out = t;
+}
+
 void parse(const toml::table& root, const std::string& base_dir, Scenario& s) {
-  check_keys(root, {"scenario", "person", "fault", "limit"}, "the scenario file");
+  check_keys(root, {"scenario", "person", "fault", "limit", "thresholds", "gains"},
+             "the scenario file");
   const toml::node* sn = root.get("scenario");
   if (sn == nullptr || !sn->is_table()) {
     fail(sn != nullptr ? sn->source() : root.source(),
@@ -207,6 +254,7 @@ void parse(const toml::table& root, const std::string& base_dir, Scenario& s) {
       s.faults.push_back(f);
     }
   }
+  parse_tuning(root, s.tuning);
 }
 
 }  // namespace

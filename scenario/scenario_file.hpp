@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "control/robot_model.hpp"
+#include "firmware/control_tuning.hpp"
 #include "firmware/skill_limits.hpp"
 #include "sim/people.hpp"
 
@@ -58,6 +59,7 @@ struct Scenario {
   std::vector<BoardFault> faults;
   std::vector<FrameDropFault> drops;  ///< [[fault]] tables with kind = "drop"
   firmware::SkillLimits limits;       ///< [[limit]] tables: one-sided limits per arm and skill
+  firmware::ControlTuning tuning;     ///< [thresholds] and [gains]: overrides of the defaults
   std::uint64_t seed = 1;             ///< the simulated boards' noise
 };
 

@@ -6,7 +6,8 @@ SRC=$1
 BUILD=$2
 BIN=$BUILD/bin/tcss-scenario
 OUT=$(mktemp -d)
-trap 'rm -rf "$OUT"' EXIT
+tag=tcss-sct-$$
+trap 'rm -rf "$OUT"; rm -f /dev/shm/tcss-bus-$tag-*' EXIT
 
 "$BIN" --help | grep -q "usage: tcss-scenario"
 "$BIN" --out "$OUT" --quiet "$SRC/scenarios/empty.toml"
@@ -27,4 +28,52 @@ set +e
 rc=$?
 set -e
 test "$rc" -eq 2
+# A real-time run hands the scenario's [thresholds], [gains] and [[limit]] tables to the
+# firmware process: its own summary reports what its law ran with.
+cat >"$OUT/tuned.toml" <<EOF
+[scenario]
+name = "tuned"
+duration_s = 2
+robot = "$SRC/config/robot/yumi.toml"
+cell = "$SRC/config/cell/default.toml"
+tasks = ["$SRC/tasks/estop_button_limit.mod"]
+bus = "sim"
+
+[thresholds]
+cdf_high = 2.5
+
+[gains]
+k1 = 0.25
+
+[[limit]]
+arm = "right"
+skill = 2
+coordinate = "z"
+min_m = 0.092
+delta_m = 0.01
+EOF
+set +e
+"$BIN" --out "$OUT" --quiet --no-baselines --transport sim --buses "$tag-s,$tag-c,$tag-a" \
+  --firmware-args "--stale-after-ms 50 --lost-after-ms 200" "$OUT/tuned.toml" >"$OUT/tuned.out" 2>&1
+rc=$?
+set -e
+# 1: the task cannot complete in 2 s; anything else is a failure of the run itself
+test "$rc" -eq 1 || { echo "real-time run exit status $rc, wanted 1"; cat "$OUT/tuned.out"; exit 1; }
+test -s "$OUT/tuned/firmware/limits.toml" || { echo "no limits file for the firmware"; exit 1; }
+/usr/bin/python3 - "$OUT/tuned/firmware/summary.json" "$OUT/tuned/summary.json" <<'PY'
+import json, sys
+fw = json.load(open(sys.argv[1]))["control"]
+assert fw["thresholds"]["cdf_high"] == 2.5 and fw["thresholds"]["cdf_mid"] == 2.0, fw["thresholds"]
+assert fw["gains"]["k1"] == 0.25 and fw["gains"]["obstacle_memory_ms"] == 50, fw["gains"]
+assert fw["skill_limits"] == 1, fw
+assert json.load(open(sys.argv[2]))["thresholds"]["cdf_high"] == 2.5
+PY
+# ... and tcss-firmware itself refuses thresholds out of order
+set +e
+"$BUILD/bin/tcss-firmware" --cdf-high 0.5 2>"$OUT/fw.err"
+rc=$?
+set -e
+if [ "$rc" -ne 2 ] || ! grep -q "cdf_low < cdf_mid < cdf_high" "$OUT/fw.err"; then
+  echo "tcss-firmware accepted bad thresholds (exit $rc)"; cat "$OUT/fw.err"; exit 1
+fi
 echo "scenario_cli_test: ok"

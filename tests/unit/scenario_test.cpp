@@ -494,6 +494,10 @@ const std::string kDropBus =
     with_head("[[fault]]\nkind = \"drop\"\nbus = \"power\"\nfrom_s = 1\nto_s = 2\n");
 const std::string kDropEvery =
     with_head("[[fault]]\nkind = \"drop\"\nbus = \"sensor\"\nfrom_s = 1\nto_s = 2\nevery = 0\n");
+const std::string kThresholdOrder = with_head("[thresholds]\ncdf_low = 0.5\ncdf_high = 1.5\n");
+const std::string kGainRange = with_head("[gains]\nimpedance_m = 1\nk1 = 2\n");
+const std::string kGainKey = with_head("[gains]\nkp = 2\n");
+const std::string kGainNumber = with_head("[gains]\nnullspace_k = \"ten\"\n");
 const std::string kSyntax = with_head("law = \n");
 const std::string kNoDuration = "[scenario]\nname = \"x\"\nrobot = \"r\"\n";
 
@@ -509,9 +513,91 @@ INSTANTIATE_TEST_SUITE_P(
                       BadCase{kDropEvery.c_str(), 12, "every must be"},
                       BadCase{kPerson.c_str(), 8, "height_m"},
                       BadCase{kPeopleAndPersons.c_str(), 7, "one or the other"},
+                      BadCase{kThresholdOrder.c_str(), 7, "cdf_low < cdf_mid < cdf_high"},
+                      BadCase{kGainRange.c_str(), 9, "k1 must be in [0, 1]"},
+                      BadCase{kGainKey.c_str(), 8, "unknown key 'kp' in [gains]"},
+                      BadCase{kGainNumber.c_str(), 8, "nullspace_k must be a number"},
                       BadCase{kSyntax.c_str(), 7, "not valid TOML"},
                       BadCase{kNoDuration.c_str(), 1, "needs 'duration_s'"},
                       BadCase{"name = 1\n", 1, "unknown key 'name'"}));
+
+// GIVEN a scenario file with [thresholds] and [gains]
+// WHEN it is loaded
+// THEN the values override the defaults, and unset ones keep them
+TEST(ScenarioFile, ThresholdsAndGainsOverrideTheDefaults) {
+  Scenario s;
+  const std::string text = with_head(
+      "[thresholds]\ncdf_high = 2.5\nhysteresis = 0.05\n[gains]\nk1 = 0.25\n"
+      "obstacle_memory_ms = 80\nimpedance_d = 12\n");
+  const auto r = load_scenario_string(text, "t.toml", "/base", s);
+  ASSERT_TRUE(r.ok()) << r.message();
+  tcss::firmware::ControlStageConfig c;
+  ASSERT_EQ(s.tuning.apply(c), "");
+  EXPECT_EQ(c.thresholds.cdf_low, 1.0);
+  EXPECT_EQ(c.thresholds.cdf_med, 2.0);
+  EXPECT_EQ(c.thresholds.cdf_high, 2.5);
+  EXPECT_EQ(c.thresholds.hysteresis, 0.05);
+  EXPECT_EQ(c.k1, 0.25);
+  EXPECT_EQ(c.obstacle_memory_ns, 80'000'000);
+  EXPECT_EQ(c.impedance_D(6), 12.0);
+  EXPECT_EQ(c.impedance_M(0), 1.0);
+  // ... and the firmware gets the same values on its command line (a real-time run)
+  const std::vector<std::string> args = s.tuning.firmware_args();
+  const std::vector<std::string> expected{
+      "--cdf-high",    "2.5",  "--hysteresis",         "0.050000000000000003",
+      "--k1",          "0.25", "--obstacle-memory-ms", "80",
+      "--impedance-d", "12"};
+  EXPECT_EQ(args, expected);
+  tcss::firmware::ControlTuning back;
+  for (std::size_t i = 0; i + 1 < args.size(); i += 2)
+    ASSERT_TRUE(back.parse_option(args[i], args[i + 1])) << args[i];
+  tcss::firmware::ControlStageConfig c2;
+  ASSERT_EQ(back.apply(c2), "");
+  EXPECT_EQ(c2.thresholds.hysteresis, c.thresholds.hysteresis);
+  EXPECT_EQ(c2.impedance_D, c.impedance_D);
+  EXPECT_THROW((void)back.parse_option("--k1", "half"), std::invalid_argument);
+}
+
+// GIVEN the default scenario's stop-only baseline, whose danger peaks at 2.92
+// WHEN the scenario lowers CDF_high to 2.5
+// THEN the baseline now suspends the skill, and the summary reports the thresholds it used
+TEST(Scenario, ALowerCdfHighSuspendsTheStopOnlyBaseline) {
+  Scenario stop = load("default");
+  stop.law = ScenarioLaw::kStopOnly;
+  stop.tuning.cdf_high = 2.5;
+  const RunSummary r = run_lockstep(stop, out_dir("cdf-high-2.5"));
+  EXPECT_TRUE(r.completed);
+  EXPECT_GE(r.suspensions, 1);
+  EXPECT_EQ(r.resumptions, r.suspensions);
+  const nlohmann::json j = nlohmann::json::parse(slurp(out_dir("cdf-high-2.5") + "/summary.json"));
+  EXPECT_EQ(j["thresholds"]["cdf_high"], 2.5);
+  EXPECT_EQ(j["thresholds"]["cdf_mid"], 2.0);
+}
+
+// GIVEN the blind-hole scenario's one-sided limit
+// WHEN it is written as a limits file (what a real-time run hands to tcss-firmware --limits)
+// THEN the file loads back to the same limits
+TEST(ScenarioFile, LimitsWrittenForTheFirmwareLoadBack) {
+  const Scenario s = load("assembly_blind_hole");
+  ASSERT_GE(s.limits.count, 1);
+  tcss::firmware::SkillLimits back;
+  const auto r = tcss::firmware::load_skill_limits_string(
+      tcss::firmware::format_skill_limits(s.limits), "limits.toml", back);
+  ASSERT_TRUE(r.ok()) << r.message();
+  ASSERT_EQ(back.count, s.limits.count);
+  for (int i = 0; i < s.limits.count; ++i) {
+    const auto& a = s.limits.entries[static_cast<std::size_t>(i)];
+    const auto& b = back.entries[static_cast<std::size_t>(i)];
+    EXPECT_EQ(a.skill, b.skill);
+    EXPECT_EQ(a.limit.arm, b.limit.arm);
+    EXPECT_EQ(a.limit.coordinate, b.limit.coordinate);
+    EXPECT_EQ(a.limit.bound, b.limit.bound);
+    EXPECT_EQ(a.limit.upper, b.limit.upper);
+    EXPECT_EQ(a.limit.threshold, b.limit.threshold);
+    EXPECT_EQ(a.limit.a_max, b.limit.a_max);
+    EXPECT_EQ(a.limit.v_max, b.limit.v_max);
+  }
+}
 
 // GIVEN a scenario file naming a people file
 // WHEN the people file has a mistake

@@ -1,0 +1,119 @@
+#include "firmware/control_tuning.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+namespace tcss::firmware {
+namespace {
+
+struct Field {
+  const char* option;
+  std::optional<double> ControlTuning::*member;
+};
+
+constexpr Field kFields[] = {
+    {"--cdf-low", &ControlTuning::cdf_low},
+    {"--cdf-mid", &ControlTuning::cdf_mid},
+    {"--cdf-high", &ControlTuning::cdf_high},
+    {"--hysteresis", &ControlTuning::hysteresis},
+    {"--k1", &ControlTuning::k1},
+    {"--obstacle-memory-ms", &ControlTuning::obstacle_memory_ms},
+    {"--impedance-m", &ControlTuning::impedance_m},
+    {"--impedance-d", &ControlTuning::impedance_d},
+    {"--nullspace-k", &ControlTuning::nullspace_k},
+};
+
+std::string exact(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+bool ControlTuning::empty() const noexcept {
+  for (const Field& f : kFields) {
+    if ((this->*f.member).has_value()) return false;
+  }
+  return true;
+}
+
+std::string ControlTuning::apply(ControlStageConfig& c) const {
+  ControlStageConfig r = c;
+  if (cdf_low) r.thresholds.cdf_low = *cdf_low;
+  if (cdf_mid) r.thresholds.cdf_med = *cdf_mid;
+  if (cdf_high) r.thresholds.cdf_high = *cdf_high;
+  if (hysteresis) r.thresholds.hysteresis = *hysteresis;
+  if (!r.thresholds.valid()) {
+    return "the danger thresholds must be finite with 0 <= cdf_low < cdf_mid < cdf_high and "
+           "0 <= hysteresis < 1 (these are cdf_low " +
+           exact(r.thresholds.cdf_low) + ", cdf_mid " + exact(r.thresholds.cdf_med) +
+           ", cdf_high " + exact(r.thresholds.cdf_high) + ", hysteresis " +
+           exact(r.thresholds.hysteresis) + ")";
+  }
+  if (k1) {
+    if (!(*k1 >= 0.0 && *k1 <= 1.0)) return "k1 must be in [0, 1] (eq. 3.3)";
+    r.k1 = *k1;
+  }
+  if (obstacle_memory_ms) {
+    if (!(*obstacle_memory_ms >= 0.0 && *obstacle_memory_ms <= 1000.0))
+      return "the obstacle memory must be 0 to 1000 ms";
+    r.obstacle_memory_ns = std::llround(*obstacle_memory_ms * 1e6);
+  }
+  if (impedance_m) {
+    if (!(*impedance_m > 0.0 && std::isfinite(*impedance_m)))
+      return "the impedance's inertia M must be more than 0 (eq. 3.10)";
+    r.impedance_M.setConstant(*impedance_m);
+  }
+  if (impedance_d) {
+    if (!(*impedance_d >= 0.0 && std::isfinite(*impedance_d)))
+      return "the impedance's damping D must be 0 or more (eq. 3.10)";
+    r.impedance_D.setConstant(*impedance_d);
+  }
+  if (nullspace_k) {
+    if (!(*nullspace_k > 0.0 && std::isfinite(*nullspace_k)))
+      return "the null-space law's gain K must be more than 0";
+    r.nullspace_K.setConstant(*nullspace_k);
+  }
+  c = r;
+  return "";
+}
+
+std::vector<std::string> ControlTuning::firmware_args() const {
+  std::vector<std::string> out;
+  for (const Field& f : kFields) {
+    if (const std::optional<double>& v = this->*f.member) {
+      out.emplace_back(f.option);
+      out.push_back(exact(*v));
+    }
+  }
+  return out;
+}
+
+bool ControlTuning::is_option(const std::string& opt) noexcept {
+  for (const Field& f : kFields) {
+    if (opt == f.option) return true;
+  }
+  return false;
+}
+
+bool ControlTuning::parse_option(const std::string& opt, const std::string& value) {
+  for (const Field& f : kFields) {
+    if (opt != f.option) continue;
+    std::size_t used = 0;
+    double v = 0.0;
+    try {
+      v = std::stod(value, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != value.size() || !std::isfinite(v))
+      throw std::invalid_argument(opt + " needs a number, not '" + value + "'");
+    this->*f.member = v;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace tcss::firmware
