@@ -46,7 +46,7 @@ ProtocolServer::ProtocolServer(SkillPort& left, SkillPort& right,
 
 void ProtocolServer::advance(Arm& a, std::int64_t t_ns) noexcept {
   const bool ripe = tick_ >= a.accepted_tick + kMinTicksToDone;
-  if (a.state == ProtocolState::kTransitioning && ripe && !a.port->returns_active()) {
+  if (a.state == ProtocolState::kTransitioning && ripe && !a.port->blocking_returns_active()) {
     // Fig. 4.7: the return trajectories of the new skill's constraints are done.
     a.state = ProtocolState::kActive;
     a.skill = a.pending;

@@ -23,10 +23,10 @@
 //   6. give faults(arm) != 0 to the safety supervisor (a controlled stop of that arm).
 // CsmSkillPort below is the SkillPort over a ConstraintStateMachine: it forwards
 // activate/transition/deactivate, answers state() from the CSM, suspend_request() and
-// returns_active() from the last CsmOutput (on_step), and latches set_path_stopped() for the
-// next CsmInput::skill_stopped.
-// The server needs two ticks between accepting a transition or deactivation and reporting it
-// done, so the CSM has stepped at least once with the new request whichever order 2 and 3 run.
+// blocking_returns_active() from the last CsmOutput (on_step), and latches set_path_stopped() for
+// the next CsmInput::skill_stopped. The server needs two ticks between accepting a transition or
+// deactivation and reporting it done, so the CSM has stepped at least once with the new request
+// whichever order 2 and 3 run.
 #pragma once
 
 #include <array>
@@ -51,8 +51,12 @@ class SkillPort {
   [[nodiscard]] virtual control::CsmState state() const noexcept = 0;
   /// CsmOutput::suspend_request of the last step: the path must stop / stay stopped.
   [[nodiscard]] virtual bool suspend_request() const noexcept = 0;
-  /// True while any return trajectory of the arm is active (any CsmOutput::rs of the last step).
-  [[nodiscard]] virtual bool returns_active() const noexcept = 0;
+  /// True while a return trajectory runs (CsmOutput::rs of the last step) on a coordinate that
+  /// the skill in force, the new one during a transition, keeps as a skill or hard constraint.
+  /// A transition is done once there is none (Fig. 4.7, section 4.4.3: a coordinate relaxed
+  /// before that may not be relaxed in the new skill must be back on the reference). A null or
+  /// soft coordinate may go on returning in the new skill, as it does within a skill (Fig. 3.10).
+  [[nodiscard]] virtual bool blocking_returns_active() const noexcept = 0;
   /// The client's path state as its polls report it (feeds CsmInput::skill_stopped).
   virtual void set_path_stopped(bool stopped) noexcept = 0;
 };
@@ -69,22 +73,24 @@ class CsmSkillPort final : public SkillPort {
   void deactivate() noexcept override { csm_.deactivate(); }
   [[nodiscard]] control::CsmState state() const noexcept override { return csm_.state(); }
   [[nodiscard]] bool suspend_request() const noexcept override { return suspend_request_; }
-  [[nodiscard]] bool returns_active() const noexcept override { return returns_active_; }
+  [[nodiscard]] bool blocking_returns_active() const noexcept override { return blocking_returns_; }
   void set_path_stopped(bool stopped) noexcept override { path_stopped_ = stopped; }
 
   /// @rt_safe Records the CSM's output of this tick.
   void on_step(const control::CsmOutput& out) noexcept {
     suspend_request_ = out.suspend_request;
-    returns_active_ = false;
-    for (bool r : out.rs)
-      returns_active_ = returns_active_ || r;
+    const control::SelectionVectors& skill = csm_.skill();
+    blocking_returns_ = false;
+    for (std::size_t i = 0; i < out.rs.size(); ++i) {
+      if (out.rs[i] && (skill.s_skill[i] != 0 || skill.s_hard[i] != 0)) blocking_returns_ = true;
+    }
   }
   [[nodiscard]] bool path_stopped() const noexcept { return path_stopped_; }
 
  private:
   control::ConstraintStateMachine& csm_;
   bool suspend_request_ = false;
-  bool returns_active_ = false;
+  bool blocking_returns_ = false;
   bool path_stopped_ = false;
 };
 

@@ -19,7 +19,7 @@ class Port final : public firmware::SkillPort {
   void deactivate() noexcept override { csm = control::CsmState::kIdle; }
   control::CsmState state() const noexcept override { return csm; }
   bool suspend_request() const noexcept override { return false; }
-  bool returns_active() const noexcept override { return false; }
+  bool blocking_returns_active() const noexcept override { return false; }
   void set_path_stopped(bool) noexcept override {}
   control::CsmState csm = control::CsmState::kIdle;
 };

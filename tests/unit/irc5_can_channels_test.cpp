@@ -29,7 +29,7 @@ class FakePort final : public firmware::SkillPort {
   void deactivate() noexcept override { csm = control::CsmState::kIdle; }
   control::CsmState state() const noexcept override { return csm; }
   bool suspend_request() const noexcept override { return suspend; }
-  bool returns_active() const noexcept override { return returns; }
+  bool blocking_returns_active() const noexcept override { return returns; }
   void set_path_stopped(bool s) noexcept override { stopped = s; }
   control::CsmState csm = control::CsmState::kIdle;
   bool allow = true, suspend = false, returns = false, stopped = false;

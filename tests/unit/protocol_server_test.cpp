@@ -41,7 +41,7 @@ class FakePort final : public firmware::SkillPort {
   }
   control::CsmState state() const noexcept override { return csm; }
   bool suspend_request() const noexcept override { return suspend; }
-  bool returns_active() const noexcept override { return returns; }
+  bool blocking_returns_active() const noexcept override { return returns; }
   void set_path_stopped(bool s) noexcept override { path_stopped = s; }
 
   control::CsmState csm = control::CsmState::kIdle;
@@ -132,7 +132,7 @@ TEST(ProtocolServer, ActivationPendingWhileTheCsmStaysIdle) {
     void deactivate() noexcept override {}
     control::CsmState state() const noexcept override { return control::CsmState::kIdle; }
     bool suspend_request() const noexcept override { return false; }
-    bool returns_active() const noexcept override { return false; }
+    bool blocking_returns_active() const noexcept override { return false; }
     void set_path_stopped(bool) noexcept override {}
   } stuck;
   FakePort other;
@@ -285,6 +285,62 @@ TEST(ProtocolServer, PollingAnswersTheSuspensionRequestAndPassesThePathState) {
   EXPECT_EQ(status(a), ProtocolStatus::kMalformed);
   EXPECT_EQ(reason(a), ProtocolReason::kBadPollPhase);
   EXPECT_EQ(a.value[3], 7);
+}
+
+// GIVEN an arm whose soft coordinates and swivel were relaxed by danger and are returning
+// WHEN the controller asks for the next skill
+// THEN the transition is done at once when the new skill keeps them soft (their returns go on
+//      in the new skill, Fig. 3.10), and only once the returns end when it makes them hard
+//      (section 4.4.3: a coordinate that may not be relaxed any more must be back first)
+TEST(ProtocolServer, ATransitionWaitsOnlyForReturnsOfCoordinatesTheNewSkillHolds) {
+  for (const char* next : {"111111", "111113"}) {
+    control::ConstraintStateMachine csm_l, csm_r;
+    firmware::CsmSkillPort left(csm_l), right(csm_r);
+    ProtocolServer server(left, right);
+    hal::FakeClock clock;
+    double cdf = 0.0;
+    bool returns_done = false;
+    control::CsmOutput out;
+    std::uint8_t counter = 0;
+    auto tick = [&](const ProtocolMessage* req) {
+      clock.advance_ns(kTickNs);
+      control::CsmInput in;
+      in.cdf = cdf;
+      in.return_done.fill(returns_done);
+      csm_l.step(in, out);
+      left.on_step(out);
+      ProtocolMessage ans[1];
+      const int n = server.step(clock.now_ns(), req, req ? 1 : 0, ans, 1);
+      return n == 1 ? ans[0] : ProtocolMessage{};
+    };
+    auto ask = [&](ProtocolInstruction in, const char* s1, std::int32_t skill_no) {
+      ProtocolMessage req;
+      req.counter = counter++;
+      req.instruction = in;
+      req.value[1] = skill_no;
+      EXPECT_TRUE(drivers::controller::set_protocol_string(req.string1, s1));
+      return tick(&req);
+    };
+    ASSERT_EQ(ask(ProtocolInstruction::kActivate, "111111", 1).value[4], 1) << next;
+    cdf = 2.5;  // past CDF_mid: null and soft relaxed
+    tick(nullptr);
+    ASSERT_EQ(csm_l.cs()[5], 0) << next;
+    cdf = 0.0;  // all enforced again: every coordinate starts its return
+    tick(nullptr);
+    ASSERT_TRUE(out.rs[5] && out.rs[6]) << next;
+    const bool hard_rz = std::string(next) == "111113";
+    bool done = false;
+    for (int k = 0; k < 10 && !done; ++k)
+      done = ask(ProtocolInstruction::kTransition, next, 2).value[4] == 1;
+    EXPECT_EQ(done, !hard_rz) << next;
+    EXPECT_TRUE(out.rs[6]) << next << ": the swivel is still returning";
+    if (hard_rz) {
+      returns_done = true;  // the returns reach the reference
+      for (int k = 0; k < 10 && !done; ++k)
+        done = ask(ProtocolInstruction::kTransition, next, 2).value[4] == 1;
+      EXPECT_TRUE(done) << next;
+    }
+  }
 }
 
 TEST(ProtocolServer, SuspensionAndResumptionWithTheRealCsm) {
