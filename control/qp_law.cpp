@@ -158,12 +158,16 @@ bool QpLaw::configure(const QpLawConfig& cfg) noexcept {
           cfg_.unilateral[static_cast<std::size_t>(u)]);
   }
   solver_.set_settings(cfg_.solver);
+  for (auto& s : arm_solver_)
+    s.set_settings(cfg_.solver);
   reset();
   return true;
 }
 
 void QpLaw::reset() noexcept {
   solver_.reset_warm_start();
+  for (auto& s : arm_solver_)
+    s.reset_warm_start();
   have_prediction_ = false;
   for (auto& e : model_error_)
     e.setZero();
@@ -177,6 +181,7 @@ void QpLaw::add_eq_row(const Eigen::Ref<const JointRow>& row, int arm, double rh
   A_rows_.row(n_eq_).setZero();
   A_rows_.block<1, kJoints>(n_eq_, arm * kJoints) = row;
   b_rows_(n_eq_) = rhs;
+  eq_arm_[static_cast<std::size_t>(n_eq_)] = static_cast<std::int8_t>(arm);
   ++n_eq_;
 }
 
@@ -184,6 +189,7 @@ void QpLaw::add_eq_row14(const Eigen::Matrix<double, 1, kQpVars>& row, double rh
   if (n_eq_ >= kQpMaxEq) return;
   A_rows_.row(n_eq_) = row;
   b_rows_(n_eq_) = rhs;
+  eq_arm_[static_cast<std::size_t>(n_eq_)] = -1;
   ++n_eq_;
 }
 
@@ -200,6 +206,7 @@ void QpLaw::add_ineq_row(const Eigen::Ref<const JointRow>& row, int arm, double 
   C_rows_.row(n_ineq_).setZero();
   C_rows_.block<1, kJoints>(n_ineq_, arm * kJoints) = row;
   d_rows_(n_ineq_) = rhs;
+  ineq_arm_[static_cast<std::size_t>(n_ineq_)] = static_cast<std::int8_t>(arm);
   ++n_ineq_;
 }
 
@@ -408,6 +415,8 @@ void QpLaw::step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept {
   const bool dual = in.rel.active;
   if (dual != last_dual_) {
     solver_.reset_warm_start();
+    for (auto& s : arm_solver_)
+      s.reset_warm_start();
     last_dual_ = dual;
   }
 
@@ -420,7 +429,7 @@ void QpLaw::step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept {
     predict_rates(in, dt_s, out);
     return;
   }
-  out.status = solver_.solve(problem_, result_, true);
+  out.status = solve_problem(dual);
   out.iterations = result_.iterations;
   // The enforced rows and the joint limits conflict (e.g. a coordinate re-enforced while a
   // joint must brake before its limit): first keep the hard rows, the relative pose and the
@@ -430,7 +439,7 @@ void QpLaw::step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept {
   for (int relax = 1; relax <= 2 && out.status != QpStatus::kOptimal; ++relax) {
     (void)build(in, dt_s, relax, out);
     out.relaxation = relax;
-    out.status = solver_.solve(problem_, result_, true);
+    out.status = solve_problem(dual);
     out.iterations += result_.iterations;
   }
   out.warm_start_rows = result_.warm_start_rows;
@@ -455,6 +464,87 @@ void QpLaw::step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept {
     }
   }
   predict_rates(in, dt_s, out);
+}
+
+QpStatus QpLaw::solve_problem(bool dual) noexcept {
+  if (dual) return solver_.solve(problem_, result_, true);
+  return solve_per_arm();
+}
+
+QpStatus QpLaw::solve_per_arm() noexcept {
+  // Without the relative pose every row and cost term acts on one arm's variables, Q is block
+  // diagonal, and the problem is two independent strictly convex problems: their minimisers
+  // together are the minimiser of the whole (the same optimum; only the rounding of the
+  // smaller factorisations differs). Each arm has its own warm start.
+  result_.x.setZero(kQpVars);
+  result_.lambda_eq.setZero(n_eq_);
+  result_.mu_ineq.setZero(n_ineq_);
+  result_.mu_lb.setZero(kQpVars);
+  result_.mu_ub.setZero(kQpVars);
+  result_.objective = 0.0;
+  result_.iterations = 0;
+  result_.warm_start_rows = 0;
+  result_.active_rows = 0;
+  result_.equality_rank = 0;
+  QpStatus status = QpStatus::kOptimal;
+  for (int a = 0; a < kArms && status == QpStatus::kOptimal; ++a) {
+    const auto ai = static_cast<std::size_t>(a);
+    const int o = a * kJoints;
+    int meq = 0;
+    int mi = 0;
+    for (int r = 0; r < n_eq_; ++r)
+      meq += eq_arm_[static_cast<std::size_t>(r)] == a ? 1 : 0;
+    for (int r = 0; r < n_ineq_; ++r)
+      mi += ineq_arm_[static_cast<std::size_t>(r)] == a ? 1 : 0;
+    if (meq > kArmQpMaxEq || mi > kArmQpMaxIneq) {
+      status = QpStatus::kInvalidInput;  // cannot happen: see kArmQpMaxEq, kArmQpMaxIneq
+      break;
+    }
+    ArmQpSolver::Problem& p = arm_problem_[ai];
+    p.Q = problem_.Q.block<kJoints, kJoints>(o, o);
+    p.f = problem_.f.segment<kJoints>(o);
+    p.lb = problem_.lb.segment<kJoints>(o);
+    p.ub = problem_.ub.segment<kJoints>(o);
+    p.A.resize(meq, kJoints);
+    p.b.resize(meq);
+    p.C.resize(mi, kJoints);
+    p.d.resize(mi);
+    int k = 0;
+    for (int r = 0; r < n_eq_; ++r) {
+      if (eq_arm_[static_cast<std::size_t>(r)] != a) continue;
+      p.A.row(k) = A_rows_.block<1, kJoints>(r, o);
+      p.b(k) = b_rows_(r);
+      ++k;
+    }
+    k = 0;
+    for (int r = 0; r < n_ineq_; ++r) {
+      if (ineq_arm_[static_cast<std::size_t>(r)] != a) continue;
+      p.C.row(k) = C_rows_.block<1, kJoints>(r, o);
+      p.d(k) = d_rows_(r);
+      ++k;
+    }
+    ArmQpSolver::Result& res = arm_result_[ai];
+    status = arm_solver_[ai].solve(p, res, true);
+    result_.iterations += res.iterations;
+    result_.warm_start_rows += res.warm_start_rows;
+    result_.active_rows += res.active_rows;
+    result_.equality_rank += res.equality_rank;
+    if (status != QpStatus::kOptimal) break;
+    result_.objective += res.objective;
+    result_.x.segment<kJoints>(o) = res.x;
+    result_.mu_lb.segment<kJoints>(o) = res.mu_lb;
+    result_.mu_ub.segment<kJoints>(o) = res.mu_ub;
+    k = 0;
+    for (int r = 0; r < n_eq_; ++r) {
+      if (eq_arm_[static_cast<std::size_t>(r)] == a) result_.lambda_eq(r) = res.lambda_eq(k++);
+    }
+    k = 0;
+    for (int r = 0; r < n_ineq_; ++r) {
+      if (ineq_arm_[static_cast<std::size_t>(r)] == a) result_.mu_ineq(r) = res.mu_ineq(k++);
+    }
+  }
+  result_.status = status;
+  return status;
 }
 
 void QpLaw::measure_model_error(const QpLawInput& in) noexcept {

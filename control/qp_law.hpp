@@ -82,6 +82,12 @@ inline constexpr int kMaxUnilateralLimits = 4;
 using LawQpSolver = QpSolver<kQpVars, kQpMaxEq, kQpMaxIneq>;
 using LawQpProblem = LawQpSolver::Problem;
 using LawQpResult = LawQpSolver::Result;
+/// One arm's part of a single-arm-skill QP (its rows touch only its own 7 variables): at most
+/// 7 task rows and the unilateral limits' equalities; the inequalities are the unilateral
+/// braking envelopes.
+inline constexpr int kArmQpMaxEq = kQpMaxEq;
+inline constexpr int kArmQpMaxIneq = 2 * kMaxUnilateralLimits;
+using ArmQpSolver = QpSolver<kJoints, kArmQpMaxEq, kArmQpMaxIneq>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using ArmJointLimits = std::array<KinematicLimits, kJoints>;
 
@@ -234,7 +240,10 @@ class QpLaw {
   /// @rt_safe
   void step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept;
 
-  /// The problem of the last step (for tools and tests).
+  /// The problem of the last step (for tools and tests). Outside the dual-arm skill it is
+  /// block diagonal (no row and no cost term couples the arms) and is solved as two 7-variable
+  /// problems, one per arm, whose solutions together are its optimum; result() then holds the
+  /// joined solution (x, multipliers in the rows' order of problem(), summed counters).
   [[nodiscard]] const LawQpProblem& problem() const noexcept { return problem_; }
   [[nodiscard]] const LawQpResult& result() const noexcept { return result_; }
   [[nodiscard]] const std::array<UnilateralLimit, kMaxUnilateralLimits>& unilateral()
@@ -250,6 +259,10 @@ class QpLaw {
   [[nodiscard]] JointBoundStatus build(const QpLawInput& in, double dt_s, int relax,
                                        QpLawOutput& out) noexcept;
   void add_ineq_row(const Eigen::Ref<const JointRow>& row, int arm, double rhs) noexcept;
+  /// Solves problem_ into result_: the whole problem in the dual-arm skill, one problem per
+  /// arm otherwise.
+  [[nodiscard]] QpStatus solve_problem(bool dual) noexcept;
+  [[nodiscard]] QpStatus solve_per_arm() noexcept;
   void brake(const QpLawInput& in, double dt_s, QpLawOutput& out) const noexcept;
   void measure_model_error(const QpLawInput& in) noexcept;
   void predict_rates(const QpLawInput& in, double dt_s, const QpLawOutput& out) noexcept;
@@ -263,6 +276,12 @@ class QpLaw {
   Eigen::Matrix<double, kQpMaxIneq, kQpVars, Eigen::RowMajor> C_rows_;
   Eigen::Matrix<double, kQpMaxIneq, 1> d_rows_;
   LawQpResult result_{};
+  // The arm each row of A_rows_ / C_rows_ acts on (-1: both, the relative pose rows).
+  std::array<std::int8_t, kQpMaxEq> eq_arm_{};
+  std::array<std::int8_t, kQpMaxIneq> ineq_arm_{};
+  std::array<ArmQpSolver, kArms> arm_solver_{};
+  std::array<ArmQpSolver::Problem, kArms> arm_problem_{};
+  std::array<ArmQpSolver::Result, kArms> arm_result_{};
   std::array<UnilateralLimit, kMaxUnilateralLimits> unilateral_{};
   int n_eq_ = 0;
   int n_ineq_ = 0;

@@ -106,7 +106,8 @@ class QpLawTest : public ::testing::Test {
 // evasive velocities, in both orders, single- and dual-arm
 // WHEN one QP step is solved
 // THEN at the optimum every equality row (enforced task rows, relative pose, unilateral rows)
-//      holds to 1e-9 and every bound and inequality holds; otherwise the law brakes
+//      holds to 1e-9 and every bound and inequality holds; otherwise the law brakes; and the
+//      single-arm problems, solved per arm, have the whole 14-variable problem's minimiser
 TEST_F(QpLawTest, EveryStepMeetsItsEqualitiesAndBounds) {
   std::mt19937_64 rng(4242);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -114,6 +115,8 @@ TEST_F(QpLawTest, EveryStepMeetsItsEqualitiesAndBounds) {
   const char* types[] = {"222111", "222331", "332111", "333333"};
   int optimal = 0;
   int total = 0;
+  int split_checked = 0;
+  double max_split_diff = 0.0;
   for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
     cfg_.order = order;
     QpLaw law;
@@ -152,6 +155,17 @@ TEST_F(QpLawTest, EveryStepMeetsItsEqualitiesAndBounds) {
         ++optimal;
         ASSERT_FALSE(out.fallback);
         const auto& x = law.result().x;
+        if (!dual) {
+          // The single-arm problem is solved per arm: the whole 14-variable problem has the
+          // same minimiser, up to the rounding of the factorisations.
+          LawQpSolver whole;
+          LawQpResult r14;
+          ASSERT_EQ(whole.solve(pr, r14, false), QpStatus::kOptimal) << "instance " << n;
+          const double diff = (r14.x - x).cwiseAbs().maxCoeff();
+          max_split_diff = std::max(max_split_diff, diff / std::max(1.0, x.cwiseAbs().maxCoeff()));
+          ASSERT_LE(diff, 1e-9 * std::max(1.0, x.cwiseAbs().maxCoeff())) << "instance " << n;
+          ++split_checked;
+        }
         for (int r = 0; r < pr.A.rows(); ++r) {
           const double res = pr.A.row(r).dot(x) - pr.b(r);
           ASSERT_LE(std::abs(res), 1e-9 * std::max(1.0, std::abs(pr.b(r))))
@@ -174,6 +188,10 @@ TEST_F(QpLawTest, EveryStepMeetsItsEqualitiesAndBounds) {
   }
   // AND the instances are mostly solvable (the references are reachable)
   EXPECT_GT(optimal, total * 9 / 10) << optimal << " of " << total;
+  // AND the per-arm solutions were compared with the whole problem's on many instances
+  EXPECT_GT(split_checked, total / 2) << split_checked << " of " << total;
+  std::printf("per-arm vs whole problem: %d instances, largest |dx| %.3g (relative)\n",
+              split_checked, max_split_diff);
 }
 
 struct RunStats {
