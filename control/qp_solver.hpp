@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 
@@ -194,12 +195,18 @@ class QpSolver {
     for (int k = 0; k < rank_; ++k)
       reflect(k, v);
   }
-  /// v ← H_k v = v − β_k v_k (v_kᵀ v).
+  /// v ← H_k v = v − β_k v_k (v_kᵀ v); v is a contiguous vector of n entries.
   template <typename V>
   void reflect(int k, V& v) const noexcept {
-    const auto vk = V_.col(k).segment(k, n_ - k);
-    auto part = v.segment(k, n_ - k);
-    part -= (beta_[static_cast<std::size_t>(k)] * vk.dot(part)) * vk;
+    const double* vk = V_.data() + static_cast<std::ptrdiff_t>(k) * n_ + k;
+    double* part = v.data() + k;
+    const int len = n_ - k;
+    double dot = 0.0;
+    for (int i = 0; i < len; ++i)
+      dot += vk[i] * part[i];
+    const double f = beta_[static_cast<std::size_t>(k)] * dot;
+    for (int i = 0; i < len; ++i)
+      part[i] -= f * vk[i];
   }
   /// d_ = Jᵀ n_row; returns whether n_row is independent of the active normals.
   [[nodiscard]] bool project(int row) noexcept;
@@ -228,6 +235,7 @@ class QpSolver {
   int p_ = 0;  // reduced variables (n - rank)
   int m_ = 0;  // reduced inequality rows
   bool reduced_ = false;
+  bool diagonal_q_ = false;  // Q has no off-diagonal entry (factor_hessian)
 
   // Section 6.4.1 reduction: x = x0 + Z y, x0 = A†b, Z orthonormal null-space basis.
   EqT H_;  // R_a in its upper triangle
@@ -287,12 +295,12 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::validate(const Problem& pr) const noexce
   if ((pr.lb.size() != 0 && pr.lb.size() != n) || (pr.ub.size() != 0 && pr.ub.size() != n)) {
     return false;
   }
-  // x − x is 0 for finite x and NaN for ±inf and NaN; one pass over each contiguous array.
+  // x − x is 0 for finite x and NaN for ±inf and NaN; one vectorised pass over each
+  // contiguous array (the order of the sum does not matter: it is 0 or NaN).
   const auto finite = [](const double* data, Eigen::Index size) noexcept {
-    double acc = 0.0;
-    for (Eigen::Index i = 0; i < size; ++i)
-      acc += data[i] - data[i];
-    return acc == 0.0;
+    if (size == 0) return true;
+    const Eigen::Map<const Eigen::ArrayXd> a(data, size);
+    return (a - a).sum() == 0.0;
   };
   if (!finite(pr.Q.data(), pr.Q.size()) || !finite(pr.f.data(), pr.f.size()) ||
       !finite(pr.A.data(), pr.A.size()) || !finite(pr.b.data(), pr.b.size()) ||
@@ -337,6 +345,7 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::factor_hessian(const Problem& pr) noexce
       }
     }
   }
+  diagonal_q_ = diagonal;
   if (diagonal && reduced_) {
     if (!(G_.diagonal().minCoeff() >= settings_.pd_tol * diag_max)) return false;
     // Q_new = NᵀQN, f_new = NᵀQ(A†b) + Nᵀf (section 6.4.1).
@@ -381,42 +390,84 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
   // once the largest remaining column is below rank_tol·(first pivot): those rows are redundant.
   // (Hand-written: for these sizes Eigen's blocked ColPivHouseholderQR costs several times more.)
   H_ = pr.A.transpose();
-  V_.resize(n_, std::min(n_, meq_));
-  for (int j = 0; j < meq_; ++j)
-    perm_[static_cast<std::size_t>(j)] = j;
+  const int n = n_;
   const int kmax = std::min(n_, meq_);
+  V_.resize(n_, kmax);
+  // Column j of H_ (and of V_) starts at data() + j·n: raw loops, the columns are short.
+  double* const h = H_.data();
+  double* const vbase = V_.data();
+  const auto column = [n](double* base, int j) noexcept {
+    return base + static_cast<std::ptrdiff_t>(j) * n;
+  };
+  // Squared norms of the remaining part (rows k..n−1) of every column, downdated after each
+  // reflection (r_kj² leaves the remaining part) and computed again when the downdate has
+  // cancelled more than 1e-4 of the last exact value (the pivot choice then stays reliable).
+  std::array<double, kMaxEq> norm2{};
+  std::array<double, kMaxEq> norm2_exact{};
+  for (int j = 0; j < meq_; ++j) {
+    perm_[static_cast<std::size_t>(j)] = j;
+    const double* c = column(h, j);
+    double s2 = 0.0;
+    for (int i = 0; i < n; ++i)
+      s2 += c[i] * c[i];
+    norm2[static_cast<std::size_t>(j)] = s2;
+    norm2_exact[static_cast<std::size_t>(j)] = s2;
+  }
   double pivot0 = 0.0;
   for (int k = 0; k < kmax; ++k) {
     int best = k;
     double best_norm2 = -1.0;
-    const int len = n_ - k;
     for (int j = k; j < meq_; ++j) {
-      const double s2 = H_.col(j).segment(k, len).squaredNorm();
-      if (s2 > best_norm2) {
-        best_norm2 = s2;
+      if (norm2[static_cast<std::size_t>(j)] > best_norm2) {
+        best_norm2 = norm2[static_cast<std::size_t>(j)];
         best = j;
       }
     }
-    const double norm = std::sqrt(std::max(best_norm2, 0.0));  // the loop ran at least once
+    if (best != k) {
+      std::swap_ranges(column(h, k), column(h, k) + n, column(h, best));
+      std::swap(perm_[static_cast<std::size_t>(k)], perm_[static_cast<std::size_t>(best)]);
+      std::swap(norm2[static_cast<std::size_t>(k)], norm2[static_cast<std::size_t>(best)]);
+      std::swap(norm2_exact[static_cast<std::size_t>(k)],
+                norm2_exact[static_cast<std::size_t>(best)]);
+    }
+    const int len = n - k;
+    double* x = column(h, k) + k;
+    double s2 = 0.0;  // the pivot's norm from its entries, not from the downdate
+    for (int i = 0; i < len; ++i)
+      s2 += x[i] * x[i];
+    const double norm = std::sqrt(s2);
     if (k == 0) pivot0 = norm;
     if (!(norm > settings_.rank_tol * pivot0) || norm == 0.0) break;
-    if (best != k) {
-      H_.col(k).swap(H_.col(best));
-      std::swap(perm_[static_cast<std::size_t>(k)], perm_[static_cast<std::size_t>(best)]);
-    }
-    // v = x − α e_1 with α = −sign(x_0)‖x‖ (no cancellation), β = 2 / vᵀv.
-    const double alpha = H_(k, k) > 0.0 ? -norm : norm;
-    auto v = V_.col(k).segment(k, len);
-    v = H_.col(k).segment(k, len);
-    v(0) -= alpha;
-    const double vtv = v.squaredNorm();
+    // v = x − α e_1 with α = −sign(x_0)‖x‖ (no cancellation), β = 2 / vᵀv with
+    // vᵀv = 2(‖x‖² − α x_0).
+    const double alpha = x[0] > 0.0 ? -norm : norm;
+    double* v = column(vbase, k) + k;
+    for (int i = 0; i < len; ++i)
+      v[i] = x[i];
+    v[0] -= alpha;
+    const double vtv = 2.0 * (s2 - alpha * x[0]);
     const double beta = vtv > 0.0 ? 2.0 / vtv : 0.0;
     beta_[static_cast<std::size_t>(k)] = beta;
-    H_(k, k) = alpha;
-    H_.col(k).segment(k + 1, len - 1).setZero();
+    x[0] = alpha;
+    for (int i = 1; i < len; ++i)
+      x[i] = 0.0;
     for (int j = k + 1; j < meq_; ++j) {
-      auto h = H_.col(j).segment(k, len);
-      h -= (beta * v.dot(h)) * v;
+      double* c = column(h, j) + k;
+      double dot = 0.0;
+      for (int i = 0; i < len; ++i)
+        dot += v[i] * c[i];
+      const double f = beta * dot;
+      for (int i = 0; i < len; ++i)
+        c[i] -= f * v[i];
+      const auto uj = static_cast<std::size_t>(j);
+      norm2[uj] -= c[0] * c[0];
+      if (!(norm2[uj] > 1e-4 * norm2_exact[uj])) {
+        double t = 0.0;
+        for (int i = 1; i < len; ++i)
+          t += c[i] * c[i];
+        norm2[uj] = t;
+        norm2_exact[uj] = t;
+      }
     }
     ++rank_;
   }
@@ -702,7 +753,14 @@ void QpSolver<kMaxN, kMaxEq, kMaxIneq>::finish(const Problem& pr, Result& res) n
   } else {
     res.x = y_;
   }
-  res.objective = 0.5 * res.x.dot(pr.Q * res.x) + pr.f.dot(res.x);
+  // Qx (the diagonal Q of the firmware's cost: a product by the diagonal).
+  Vec qx(n_);
+  if (diagonal_q_) {
+    qx = pr.Q.diagonal().cwiseProduct(res.x);
+  } else {
+    qx.noalias() = pr.Q * res.x;
+  }
+  res.objective = 0.5 * res.x.dot(qx) + pr.f.dot(res.x);
   res.mu_ineq.setZero(pr.C.rows());
   res.mu_lb.setZero(pr.lb.size());
   res.mu_ub.setZero(pr.ub.size());
@@ -722,7 +780,7 @@ void QpSolver<kMaxN, kMaxEq, kMaxIneq>::finish(const Problem& pr, Result& res) n
   res.lambda_eq.setZero(meq_);
   if (rank_ > 0) {
     // Aᵀλ = g with g = −(Qx + f + Cᵀμ + μ_ub − μ_lb): λ = P [R₁₁⁻¹(Q_aᵀg)₁; 0].
-    Vec g = -(pr.Q * res.x + pr.f);
+    Vec g = -(qx + pr.f);
     if (pr.C.rows() > 0) g.noalias() -= pr.C.transpose() * res.mu_ineq;
     if (pr.ub.size() > 0) g -= res.mu_ub;
     if (pr.lb.size() > 0) g += res.mu_lb;
