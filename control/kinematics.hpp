@@ -58,6 +58,10 @@ enum class KinematicsParts : std::uint8_t {
   /// velocities and task coordinates are left unchanged, and the swivel angle is not checked
   /// (the status is kOk or kNonFiniteInput).
   kGeometry,
+  /// The Jacobians only (J_task, J_tcp), bit for bit as kAll, for a finite-difference step:
+  /// as kTask without the task coordinates x_task (left unchanged; their Euler angles are the
+  /// costly part).
+  kJacobian,
 };
 
 /// Forward kinematics, link segments, tip velocities, all Jacobians of one arm (world frame).

@@ -63,8 +63,9 @@ bool QpInputBuilder::build(const RobotModel& model, const std::array<JointVec, k
     status_[ai] = compute_arm_kinematics(arm, q_k[ai], qd_k[ai], now_[ai]);
     if (status_[ai] == KinematicsStatus::kNonFiniteInput) return false;
     const JointVec q_ahead = q_k[ai] + h * qd_k[ai];
-    // The step ahead and the reference need the task quantities only (Jdot, x_ref, R_ref).
-    if (compute_arm_kinematics(arm, q_ahead, zero, ahead_[ai], KinematicsParts::kTask) ==
+    // The step ahead needs the Jacobian only (Jdot), the reference the task quantities (x_ref,
+    // R_ref).
+    if (compute_arm_kinematics(arm, q_ahead, zero, ahead_[ai], KinematicsParts::kJacobian) ==
             KinematicsStatus::kNonFiniteInput ||
         compute_arm_kinematics(arm, ref[ai].q_ic, ref[ai].qd_ic, ref_[ai],
                                KinematicsParts::kTask) == KinematicsStatus::kNonFiniteInput ||
