@@ -30,12 +30,31 @@ constexpr std::array<std::uint8_t, 256> make_crc8_table() {
 }
 
 constexpr auto kCrc16Table = make_crc16_table();
+
+/// Slicing by two: kCrc16Table2[i] is the CRC register after the byte i and one zero byte,
+/// so two bytes take one step of two independent look-ups (the same CRC).
+constexpr std::array<std::uint16_t, 256> make_crc16_table2() {
+  std::array<std::uint16_t, 256> t{};
+  for (unsigned i = 0; i < 256; ++i) {
+    const std::uint16_t c = kCrc16Table[i];
+    t[i] = static_cast<std::uint16_t>((c << 8) ^ kCrc16Table[c >> 8]);
+  }
+  return t;
+}
+constexpr auto kCrc16Table2 = make_crc16_table2();
 constexpr auto kCrc8Table = make_crc8_table();
 
 }  // namespace
 
 std::uint16_t crc16_ccitt(const std::uint8_t* data, std::size_t n, std::uint16_t crc) noexcept {
-  for (std::size_t i = 0; i < n; ++i) {
+  std::size_t i = 0;
+  for (; i + 2 <= n; i += 2) {
+    // The register xor the two bytes, then each byte's contribution from its own table.
+    const unsigned hi = ((crc >> 8) ^ data[i]) & 0xFF;
+    const unsigned lo = (crc ^ data[i + 1]) & 0xFF;
+    crc = static_cast<std::uint16_t>(kCrc16Table2[hi] ^ kCrc16Table[lo]);
+  }
+  for (; i < n; ++i) {
     crc = static_cast<std::uint16_t>((crc << 8) ^ kCrc16Table[((crc >> 8) ^ data[i]) & 0xFF]);
   }
   return crc;
