@@ -6,9 +6,11 @@
 #include <cerrno>
 #include <cinttypes>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -399,6 +401,107 @@ class LogSource {
   std::string error_;
 };
 
+/// LogSource on a second thread, a block of records ahead of the lockstep replay (the parsing
+/// of the log's text is then off the replay's thread): the same records in the same order,
+/// the same rejections and counters. A failure shows (failed(), error()) once every record
+/// before it has been taken, as with LogSource. The reader and the report's read counters
+/// belong to the reading thread until next() has returned false (or the object is gone).
+class PrefetchSource {
+ public:
+  static constexpr std::size_t kBlock = 2048;
+
+  PrefetchSource(hal::CandumpReader& reader, const ReplayOptions& opt, ReplayReport& rep)
+      : src_(reader, opt, rep) {
+    worker_ = std::thread([this] { produce(); });
+  }
+  PrefetchSource(const PrefetchSource&) = delete;
+  PrefetchSource& operator=(const PrefetchSource&) = delete;
+  ~PrefetchSource() {
+    {
+      const std::lock_guard<std::mutex> lk(m_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    worker_.join();
+  }
+
+  bool next(Rec& out) {
+    while (pos_ == cur_.size()) {
+      if (last_taken_) {
+        failed_ = produced_failed_;
+        return false;
+      }
+      take_block();
+    }
+    out = cur_[pos_++];
+    return true;
+  }
+  [[nodiscard]] bool failed() const noexcept { return failed_; }
+  [[nodiscard]] const std::string& error() const noexcept {
+    return error_.empty() ? src_.error() : error_;
+  }
+
+ private:
+  void produce() {
+    std::vector<Rec> block;
+    bool more = true;
+    try {
+      block.reserve(kBlock);
+      while (more) {
+        Rec r;
+        while (block.size() < kBlock && (more = src_.next(r)))
+          block.push_back(r);
+        std::unique_lock<std::mutex> lk(m_);
+        cv_.wait(lk, [this] { return !full_ || stop_; });
+        if (stop_) return;
+        ready_.swap(block);
+        full_ = true;
+        end_ = !more;
+        produced_failed_ = !more && src_.failed();
+        lk.unlock();
+        cv_.notify_all();
+        block.clear();
+      }
+    } catch (const std::exception& e) {
+      std::unique_lock<std::mutex> lk(m_);
+      cv_.wait(lk, [this] { return !full_ || stop_; });
+      error_ = std::string("reading the log: ") + e.what();
+      ready_.clear();
+      full_ = true;
+      end_ = true;
+      produced_failed_ = true;
+      lk.unlock();
+      cv_.notify_all();
+    }
+  }
+  void take_block() {
+    std::unique_lock<std::mutex> lk(m_);
+    cv_.wait(lk, [this] { return full_; });
+    cur_.swap(ready_);
+    pos_ = 0;
+    full_ = false;
+    last_taken_ = end_;
+    lk.unlock();
+    cv_.notify_all();
+  }
+
+  LogSource src_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::vector<Rec> ready_;  // the block handed over (guarded by m_)
+  bool full_ = false;
+  bool end_ = false;
+  bool produced_failed_ = false;
+  bool stop_ = false;
+  std::string error_;
+  // The replay's side.
+  std::vector<Rec> cur_;
+  std::size_t pos_ = 0;
+  bool last_taken_ = false;
+  bool failed_ = false;
+  std::thread worker_;  // last: started once everything above exists
+};
+
 // The reader's own skipped lines come after the replay's in the kept messages.
 void finish_read_stats(const hal::CandumpReader& reader, ReplayReport& rep) {
   rep.read = reader.stats();
@@ -515,7 +618,7 @@ int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int6
     return kReplayBadInput;
   }
   rep.period_ns = period;
-  LogSource src(reader, opt, rep);
+  PrefetchSource src(reader, opt, rep);
   Rec peek;
   bool have = src.next(peek);
   if (!have) {
