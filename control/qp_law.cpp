@@ -158,9 +158,12 @@ bool QpLaw::configure(const QpLawConfig& cfg) noexcept {
       (void)unilateral_[static_cast<std::size_t>(u)].configure(
           cfg_.unilateral[static_cast<std::size_t>(u)]);
   }
-  solver_.set_settings(cfg_.solver);
+  // The law reads x only: no equality multipliers.
+  QpSettings solver_settings = cfg_.solver;
+  solver_settings.equality_multipliers = false;
+  solver_.set_settings(solver_settings);
   for (auto& s : arm_solver_)
-    s.set_settings(cfg_.solver);
+    s.set_settings(solver_settings);
   reset();
   return true;
 }

@@ -243,7 +243,8 @@ class QpLaw {
   /// The problem of the last step (for tools and tests). Outside the dual-arm skill it is
   /// block diagonal (no row and no cost term couples the arms) and is solved as two 7-variable
   /// problems, one per arm, whose solutions together are its optimum; result() then holds the
-  /// joined solution (x, multipliers in the rows' order of problem(), summed counters).
+  /// joined solution (x, multipliers in the rows' order of problem(), summed counters). The
+  /// law does not compute the equality multipliers (result().lambda_eq is zero).
   [[nodiscard]] const LawQpProblem& problem() const noexcept { return problem_; }
   [[nodiscard]] const LawQpResult& result() const noexcept { return result_; }
   [[nodiscard]] const std::array<UnilateralLimit, kMaxUnilateralLimits>& unilateral()

@@ -72,6 +72,9 @@ struct QpSettings {
   /// semi-definite Q who accept the slightly perturbed problem; the objective reported is
   /// always that of the caller's Q.
   double regularisation = 0.0;
+  /// Compute λ, the equality rows' multipliers (a solve with the reduction's QR). Callers that
+  /// read only x (the QP law) turn it off; λ is then all zero. μ is always computed.
+  bool equality_multipliers = true;
 };
 
 /// Problem data. Sizes: f has n entries, Q is n×n, A is meq×n with b meq entries (meq may be
@@ -330,16 +333,16 @@ template <int kMaxN, int kMaxEq, int kMaxIneq>
 bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::factor_hessian(const Problem& pr) noexcept {
   // Q must be positive definite (the firmware's Q = diag weights is). Checked on the full Q,
   // then the reduced Hessian G = NᵀQN (section 6.4.1) is factored for the dual method.
-  G_ = pr.Q;
-  G_.diagonal().array() += settings_.regularisation;
-  const double diag_max = G_.diagonal().maxCoeff();
+  Vec q_diag = pr.Q.diagonal();
+  q_diag.array() += settings_.regularisation;
+  const double diag_max = q_diag.maxCoeff();
   if (!(diag_max > 0.0)) return false;
   // A diagonal Q (the weighted cost (6.1) of the firmware) is positive definite exactly when
   // its diagonal is; then NᵀQN is a row scaling of N and the full Cholesky is skipped.
   bool diagonal = true;
   for (int j = 0; j < n_ && diagonal; ++j) {
     for (int i = 0; i < n_; ++i) {
-      if (i != j && G_(i, j) != 0.0) {
+      if (i != j && pr.Q(i, j) != 0.0) {
         diagonal = false;
         break;
       }
@@ -347,11 +350,13 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::factor_hessian(const Problem& pr) noexce
   }
   diagonal_q_ = diagonal;
   if (diagonal && reduced_) {
-    if (!(G_.diagonal().minCoeff() >= settings_.pd_tol * diag_max)) return false;
+    if (!(q_diag.minCoeff() >= settings_.pd_tol * diag_max)) return false;
     // Q_new = NᵀQN, f_new = NᵀQ(A†b) + Nᵀf (section 6.4.1).
-    QZ_.noalias() = G_.diagonal().asDiagonal() * Z_;
-    Qx0_ = G_.diagonal().cwiseProduct(x0_) + pr.f;
+    QZ_.noalias() = q_diag.asDiagonal() * Z_;
+    Qx0_ = q_diag.cwiseProduct(x0_) + pr.f;
   } else {
+    G_ = pr.Q;
+    G_.diagonal() = q_diag;
     llt_.compute(G_);
     if (llt_.info() != Eigen::Success) return false;
     const double pivot_min = llt_.matrixLLT().diagonal().minCoeff();
@@ -778,7 +783,7 @@ void QpSolver<kMaxN, kMaxEq, kMaxIneq>::finish(const Problem& pr, Result& res) n
   res.active_rows = q_;
   res.equality_rank = rank_;
   res.lambda_eq.setZero(meq_);
-  if (rank_ > 0) {
+  if (rank_ > 0 && settings_.equality_multipliers) {
     // Aᵀλ = g with g = −(Qx + f + Cᵀμ + μ_ub − μ_lb): λ = P [R₁₁⁻¹(Q_aᵀg)₁; 0].
     Vec g = -(qx + pr.f);
     if (pr.C.rows() > 0) g.noalias() -= pr.C.transpose() * res.mu_ineq;
