@@ -287,6 +287,44 @@ TEST(QpSolver, RandomProblemsMeetKkt) {
   }
 }
 
+TEST(QpSolver, DiagonalHessianAndSkippedEqualityMultipliers) {
+  // GIVEN seeded random feasible problems with a diagonal Q (the firmware's cost (6.1)) and
+  // redundant equality rows
+  std::mt19937_64 rng(20261215);
+  std::uniform_real_distribution<double> uni(0.5, 2.0);
+  Solver with;
+  QpSettings no_lambda;
+  no_lambda.equality_multipliers = false;
+  Solver without(no_lambda);
+  Result r;
+  Result r2;
+  Problem pr;
+  int with_rows = 0;
+  for (int trial = 0; trial < 1000; ++trial) {
+    const int n = 1 + static_cast<int>(rng() % 14);
+    const int meq = static_cast<int>(rng() % static_cast<std::uint64_t>(n + 1));
+    const int mi = static_cast<int>(rng() % 9);
+    random_problem(rng, n, meq, mi, pr);
+    const Eigen::VectorXd w = Eigen::VectorXd::NullaryExpr(n, [&] { return uni(rng); });
+    pr.Q = w.asDiagonal();
+    if (meq >= 2 && trial % 3 == 0) {
+      pr.A.row(meq - 1) = 2.0 * pr.A.row(0);  // redundant: the QR must drop it
+      pr.b(meq - 1) = 2.0 * pr.b(0);
+    }
+    // WHEN solved cold with and without the equality multipliers
+    ASSERT_EQ(with.solve(pr, r, false), QpStatus::kOptimal) << "trial " << trial;
+    ASSERT_EQ(without.solve(pr, r2, false), QpStatus::kOptimal) << "trial " << trial;
+    // THEN feasible within 1e-9, KKT within 1e-8 with λ, the same x without λ, and λ zero
+    EXPECT_LE(max_violation(pr, r.x), 1e-9) << "trial " << trial;
+    EXPECT_LE(kkt_residual(pr, r), 1e-8) << "trial " << trial;
+    EXPECT_EQ(r2.x, r.x) << "trial " << trial;
+    EXPECT_EQ(r2.lambda_eq.size(), meq);
+    EXPECT_TRUE((r2.lambda_eq.array() == 0.0).all()) << "trial " << trial;
+    with_rows += meq > 0 ? 1 : 0;
+  }
+  EXPECT_GT(with_rows, 500);
+}
+
 TEST(QpSolver, WarmStartGivesSameAnswerInFewerIterations) {
   // GIVEN a sequence of slowly varying problems, like consecutive 4 ms cycles
   const std::uint64_t seed = 77;
