@@ -287,6 +287,41 @@ TEST(ProtocolServer, PollingAnswersTheSuspensionRequestAndPassesThePathState) {
   EXPECT_EQ(a.value[3], 7);
 }
 
+/// The left arm's real constraint state machine behind the server, ticked on a fake clock.
+struct CsmRig {
+  control::ConstraintStateMachine csm_l, csm_r;
+  firmware::CsmSkillPort left{csm_l}, right{csm_r};
+  ProtocolServer server{left, right};
+  hal::FakeClock clock;
+  double cdf = 0.0;
+  bool returns_done = false;
+  control::CsmOutput out;
+  std::uint8_t counter = 0;
+
+  ProtocolMessage tick(const ProtocolMessage* req = nullptr) {
+    clock.advance_ns(kTickNs);
+    control::CsmInput in;
+    in.cdf = cdf;
+    in.skill_stopped = left.path_stopped();
+    in.return_done.fill(returns_done);
+    csm_l.step(in, out);
+    left.on_step(out);
+    ProtocolMessage ans[1];
+    const int n = server.step(clock.now_ns(), req, req ? 1 : 0, ans, 1);
+    return n == 1 ? ans[0] : ProtocolMessage{};
+  }
+  /// A request with `v` in value[index] (1: the skill number, 5: the poll's path state).
+  ProtocolMessage ask(ProtocolInstruction in, const char* s1, int index, std::int32_t v) {
+    ProtocolMessage req;
+    req.counter = counter++;
+    req.instruction = in;
+    req.value[static_cast<std::size_t>(index)] = v;
+    EXPECT_TRUE(drivers::controller::set_protocol_string(req.string1, s1));
+    return tick(&req);
+  }
+  ProtocolMessage poll(std::int32_t phase) { return ask(ProtocolInstruction::kPoll, "", 5, phase); }
+};
+
 // GIVEN an arm whose soft coordinates and swivel were relaxed by danger and are returning
 // WHEN the controller asks for the next skill
 // THEN the transition is done at once when the new skill keeps them soft (their returns go on
@@ -294,50 +329,24 @@ TEST(ProtocolServer, PollingAnswersTheSuspensionRequestAndPassesThePathState) {
 //      (section 4.4.3: a coordinate that may not be relaxed any more must be back first)
 TEST(ProtocolServer, ATransitionWaitsOnlyForReturnsOfCoordinatesTheNewSkillHolds) {
   for (const char* next : {"111111", "111113"}) {
-    control::ConstraintStateMachine csm_l, csm_r;
-    firmware::CsmSkillPort left(csm_l), right(csm_r);
-    ProtocolServer server(left, right);
-    hal::FakeClock clock;
-    double cdf = 0.0;
-    bool returns_done = false;
-    control::CsmOutput out;
-    std::uint8_t counter = 0;
-    auto tick = [&](const ProtocolMessage* req) {
-      clock.advance_ns(kTickNs);
-      control::CsmInput in;
-      in.cdf = cdf;
-      in.return_done.fill(returns_done);
-      csm_l.step(in, out);
-      left.on_step(out);
-      ProtocolMessage ans[1];
-      const int n = server.step(clock.now_ns(), req, req ? 1 : 0, ans, 1);
-      return n == 1 ? ans[0] : ProtocolMessage{};
-    };
-    auto ask = [&](ProtocolInstruction in, const char* s1, std::int32_t skill_no) {
-      ProtocolMessage req;
-      req.counter = counter++;
-      req.instruction = in;
-      req.value[1] = skill_no;
-      EXPECT_TRUE(drivers::controller::set_protocol_string(req.string1, s1));
-      return tick(&req);
-    };
-    ASSERT_EQ(ask(ProtocolInstruction::kActivate, "111111", 1).value[4], 1) << next;
-    cdf = 2.5;  // past CDF_mid: null and soft relaxed
-    tick(nullptr);
-    ASSERT_EQ(csm_l.cs()[5], 0) << next;
-    cdf = 0.0;  // all enforced again: every coordinate starts its return
-    tick(nullptr);
-    ASSERT_TRUE(out.rs[5] && out.rs[6]) << next;
+    CsmRig r;
+    ASSERT_EQ(r.ask(ProtocolInstruction::kActivate, "111111", 1, 1).value[4], 1) << next;
+    r.cdf = 2.5;  // past CDF_mid: null and soft relaxed
+    r.tick();
+    ASSERT_EQ(r.csm_l.cs()[5], 0) << next;
+    r.cdf = 0.0;  // all enforced again: every coordinate starts its return
+    r.tick();
+    ASSERT_TRUE(r.out.rs[5] && r.out.rs[6]) << next;
     const bool hard_rz = std::string(next) == "111113";
     bool done = false;
     for (int k = 0; k < 10 && !done; ++k)
-      done = ask(ProtocolInstruction::kTransition, next, 2).value[4] == 1;
+      done = r.ask(ProtocolInstruction::kTransition, next, 1, 2).value[4] == 1;
     EXPECT_EQ(done, !hard_rz) << next;
-    EXPECT_TRUE(out.rs[6]) << next << ": the swivel is still returning";
+    EXPECT_TRUE(r.out.rs[6]) << next << ": the swivel is still returning";
     if (hard_rz) {
-      returns_done = true;  // the returns reach the reference
+      r.returns_done = true;  // the returns reach the reference
       for (int k = 0; k < 10 && !done; ++k)
-        done = ask(ProtocolInstruction::kTransition, next, 2).value[4] == 1;
+        done = r.ask(ProtocolInstruction::kTransition, next, 1, 2).value[4] == 1;
       EXPECT_TRUE(done) << next;
     }
   }
@@ -345,67 +354,40 @@ TEST(ProtocolServer, ATransitionWaitsOnlyForReturnsOfCoordinatesTheNewSkillHolds
 
 TEST(ProtocolServer, SuspensionAndResumptionWithTheRealCsm) {
   // The whole Fig. 4.8 sequence against control::ConstraintStateMachine (Figs. 3.6, 3.9).
-  control::ConstraintStateMachine csm_l, csm_r;
-  firmware::CsmSkillPort left(csm_l), right(csm_r);
-  ProtocolServer server(left, right);
-  hal::FakeClock clock;
-  double cdf = 0.0;
-  bool skill_return_done = false;
-  control::CsmOutput out;
-  std::uint8_t counter = 0;
-  auto tick = [&](const ProtocolMessage* req) {
-    clock.advance_ns(kTickNs);
-    control::CsmInput in;
-    in.cdf = cdf;
-    in.skill_stopped = left.path_stopped();
-    in.return_done.fill(skill_return_done);
-    csm_l.step(in, out);
-    left.on_step(out);
-    ProtocolMessage ans[1];
-    const int n = server.step(clock.now_ns(), req, req ? 1 : 0, ans, 1);
-    return n == 1 ? ans[0] : ProtocolMessage{};
-  };
-  auto ask = [&](ProtocolInstruction in, const char* s1, std::int32_t phase) {
-    ProtocolMessage req;
-    req.counter = counter++;
-    req.instruction = in;
-    req.value[5] = phase;
-    EXPECT_TRUE(drivers::controller::set_protocol_string(req.string1, s1));
-    return tick(&req);
-  };
-  ASSERT_EQ(ask(ProtocolInstruction::kActivate, "222111", 0).value[4], 1);
-  EXPECT_EQ(csm_l.state(), control::CsmState::kExecuting);
-  EXPECT_EQ(ask(ProtocolInstruction::kPoll, "", 0).value[4], 0);
+  CsmRig r;
+  ASSERT_EQ(r.ask(ProtocolInstruction::kActivate, "222111", 5, 0).value[4], 1);
+  EXPECT_EQ(r.csm_l.state(), control::CsmState::kExecuting);
+  EXPECT_EQ(r.poll(0).value[4], 0);
   // Danger rises over CDF_high: the CSM requests suspension; the poll says stop.
-  cdf = 5.0;
-  tick(nullptr);
-  EXPECT_EQ(csm_l.state(), control::CsmState::kSuspendRequested);
-  EXPECT_EQ(ask(ProtocolInstruction::kPoll, "", 0).value[4], 1);
+  r.cdf = 5.0;
+  r.tick();
+  EXPECT_EQ(r.csm_l.state(), control::CsmState::kSuspendRequested);
+  EXPECT_EQ(r.poll(0).value[4], 1);
   // The client stops its path and says so: skill constraints are relaxed.
-  EXPECT_EQ(ask(ProtocolInstruction::kPoll, "", 1).value[4], 1);
-  tick(nullptr);
-  EXPECT_EQ(csm_l.state(), control::CsmState::kSuspended);
+  EXPECT_EQ(r.poll(1).value[4], 1);
+  r.tick();
+  EXPECT_EQ(r.csm_l.state(), control::CsmState::kSuspended);
   // Danger falls: returns of the skill coordinates run, the path stays stopped.
-  cdf = 0.0;
-  tick(nullptr);
-  EXPECT_EQ(csm_l.state(), control::CsmState::kResuming);
+  r.cdf = 0.0;
+  r.tick();
+  EXPECT_EQ(r.csm_l.state(), control::CsmState::kResuming);
   for (int k = 0; k < 5; ++k)
-    EXPECT_EQ(ask(ProtocolInstruction::kPoll, "", 1).value[4], 1);
+    EXPECT_EQ(r.poll(1).value[4], 1);
   // Returns done: resume.
-  skill_return_done = true;
-  tick(nullptr);
-  EXPECT_EQ(csm_l.state(), control::CsmState::kExecuting);
-  EXPECT_EQ(ask(ProtocolInstruction::kPoll, "", 1).value[4], 0);
-  skill_return_done = false;
+  r.returns_done = true;
+  r.tick();
+  EXPECT_EQ(r.csm_l.state(), control::CsmState::kExecuting);
+  EXPECT_EQ(r.poll(1).value[4], 0);
+  r.returns_done = false;
   // Deactivation with the real CSM: done once it is idle.
-  ProtocolMessage a = ask(ProtocolInstruction::kDeactivate, "", 0);
+  ProtocolMessage a = r.ask(ProtocolInstruction::kDeactivate, "", 5, 0);
   EXPECT_EQ(a.value[4], 0);
   for (int k = 0; k < 3; ++k)
-    tick(nullptr);
-  a = ask(ProtocolInstruction::kDeactivate, "", 0);
+    r.tick();
+  a = r.ask(ProtocolInstruction::kDeactivate, "", 5, 0);
   EXPECT_EQ(a.value[4], 1);
-  EXPECT_EQ(csm_l.state(), control::CsmState::kIdle);
-  EXPECT_EQ(server.state(0), ProtocolState::kInactive);
+  EXPECT_EQ(r.csm_l.state(), control::CsmState::kIdle);
+  EXPECT_EQ(r.server.state(0), ProtocolState::kInactive);
 }
 
 TEST(ProtocolServer, DeactivationDoneWhenTheCsmIsIdle) {
