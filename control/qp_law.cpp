@@ -281,13 +281,16 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
   }
 
   // Task rows of each constrained arm: (6.4)/(6.6) first order, (6.11) second order. In the
-  // dual-arm skill only the leader (left) arm carries them, (6.10)/(6.12).
+  // dual-arm skill the leader (left) arm carries its TCP rows and the relative pose sets the
+  // follower's TCP, (6.10)/(6.12); the follower keeps the row of its swivel, the one degree of
+  // freedom the relative pose leaves it (a null coordinate, eq. 2.1), or its self-motion
+  // would drift from the controller's arm configuration with nothing to bring it back.
   for (int a = 0; a < kArms; ++a) {
-    if (dual && a == static_cast<int>(Arm::kRight)) continue;
+    const bool follower_arm = dual && a == static_cast<int>(Arm::kRight);
     const QpArmInput& arm = in.arm[static_cast<std::size_t>(a)];
     const TaskVec xd_k = arm.J * arm.qd_k;
     const Vec3 e_rot = orientation_error(arm.R_ref, arm.R_k);
-    for (int i = 0; i < kTaskDim; ++i) {
+    for (int i = follower_arm ? kTaskDim - 1 : 0; i < kTaskDim; ++i) {
       const auto k = static_cast<std::size_t>(i);
       if (arm.cs[k] == 0) continue;
       const bool ret = arm.rs[k];

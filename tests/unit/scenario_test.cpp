@@ -272,7 +272,10 @@ TEST(Scenario, DefaultRelaxesSuspendsAndCompletes) {
   const nlohmann::json j = run("default", "default");
   EXPECT_TRUE(j["completed"].get<bool>());
   expect_all_skills_ran(j);
-  EXPECT_GT(j["max_danger"]["left"].get<double>(), 3.0);
+  // above CDF_high on one of the arms (the right one: measured 5.65; the left arm's evasion
+  // keeps it at 2.80 since the follower's swivel holds in the dual-arm skill)
+  EXPECT_GT(std::max(j["max_danger"]["left"].get<double>(), j["max_danger"]["right"].get<double>()),
+            3.0);
   EXPECT_GT(j["relaxed_ticks"]["left"].get<int>(), 0);
   EXPECT_GT(j["relaxed_ticks"]["right"].get<int>(), 0);
   EXPECT_GE(j["suspensions"].get<int>(), 1);
