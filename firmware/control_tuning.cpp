@@ -7,23 +7,6 @@
 namespace tcss::firmware {
 namespace {
 
-struct Field {
-  const char* option;
-  std::optional<double> ControlTuning::*member;
-};
-
-constexpr Field kFields[] = {
-    {"--cdf-low", &ControlTuning::cdf_low},
-    {"--cdf-mid", &ControlTuning::cdf_mid},
-    {"--cdf-high", &ControlTuning::cdf_high},
-    {"--hysteresis", &ControlTuning::hysteresis},
-    {"--k1", &ControlTuning::k1},
-    {"--obstacle-memory-ms", &ControlTuning::obstacle_memory_ms},
-    {"--impedance-m", &ControlTuning::impedance_m},
-    {"--impedance-d", &ControlTuning::impedance_d},
-    {"--nullspace-k", &ControlTuning::nullspace_k},
-};
-
 std::string exact(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
@@ -32,8 +15,23 @@ std::string exact(double v) {
 
 }  // namespace
 
+const std::vector<TuningField>& ControlTuning::fields() {
+  static const std::vector<TuningField> kFields{
+      {"cdf_low", "thresholds", "--cdf-low", &ControlTuning::cdf_low},
+      {"cdf_mid", "thresholds", "--cdf-mid", &ControlTuning::cdf_mid},
+      {"cdf_high", "thresholds", "--cdf-high", &ControlTuning::cdf_high},
+      {"hysteresis", "thresholds", "--hysteresis", &ControlTuning::hysteresis},
+      {"k1", "gains", "--k1", &ControlTuning::k1},
+      {"obstacle_memory_ms", "gains", "--obstacle-memory-ms", &ControlTuning::obstacle_memory_ms},
+      {"impedance_m", "gains", "--impedance-m", &ControlTuning::impedance_m},
+      {"impedance_d", "gains", "--impedance-d", &ControlTuning::impedance_d},
+      {"nullspace_k", "gains", "--nullspace-k", &ControlTuning::nullspace_k},
+  };
+  return kFields;
+}
+
 bool ControlTuning::empty() const noexcept {
-  for (const Field& f : kFields) {
+  for (const TuningField& f : fields()) {
     if ((this->*f.member).has_value()) return false;
   }
   return true;
@@ -82,7 +80,7 @@ std::string ControlTuning::apply(ControlStageConfig& c) const {
 
 std::vector<std::string> ControlTuning::firmware_args() const {
   std::vector<std::string> out;
-  for (const Field& f : kFields) {
+  for (const TuningField& f : fields()) {
     if (const std::optional<double>& v = this->*f.member) {
       out.emplace_back(f.option);
       out.push_back(exact(*v));
@@ -92,14 +90,14 @@ std::vector<std::string> ControlTuning::firmware_args() const {
 }
 
 bool ControlTuning::is_option(const std::string& opt) noexcept {
-  for (const Field& f : kFields) {
+  for (const TuningField& f : fields()) {
     if (opt == f.option) return true;
   }
   return false;
 }
 
 bool ControlTuning::parse_option(const std::string& opt, const std::string& value) {
-  for (const Field& f : kFields) {
+  for (const TuningField& f : fields()) {
     if (opt != f.option) continue;
     std::size_t used = 0;
     double v = 0.0;

@@ -12,6 +12,16 @@
 
 namespace tcss::firmware {
 
+struct ControlTuning;
+
+/// One tunable value: its key in a scenario file's table, that table, its tcss-firmware option.
+struct TuningField {
+  const char* key;     ///< e.g. "cdf_high"
+  const char* table;   ///< "thresholds" or "gains"
+  const char* option;  ///< e.g. "--cdf-high"
+  std::optional<double> ControlTuning::*member;
+};
+
 struct ControlTuning {
   // Section 3.2, Fig. 3.5: the danger levels that relax null, soft and skill constraints.
   std::optional<double> cdf_low, cdf_mid, cdf_high, hysteresis;
@@ -33,6 +43,8 @@ struct ControlTuning {
   bool parse_option(const std::string& opt, const std::string& value);
   /// True for the options parse_option() takes.
   [[nodiscard]] static bool is_option(const std::string& opt) noexcept;
+  /// Every tunable value, thresholds first (the order of the options and of the docs).
+  [[nodiscard]] static const std::vector<TuningField>& fields();
 };
 
 }  // namespace tcss::firmware

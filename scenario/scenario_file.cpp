@@ -79,14 +79,9 @@ void parse_tuning(const toml::table& root, firmware::ControlTuning& out) {
   if (const toml::node* n = root.get("thresholds")) {
     const toml::table& tt = table(*n, "thresholds");
     check_keys(tt, {"cdf_low", "cdf_mid", "cdf_high", "hysteresis"}, "[thresholds]");
-    const std::pair<const char*, std::optional<double> firmware::ControlTuning::*> keys[] = {
-        {"cdf_low", &firmware::ControlTuning::cdf_low},
-        {"cdf_mid", &firmware::ControlTuning::cdf_mid},
-        {"cdf_high", &firmware::ControlTuning::cdf_high},
-        {"hysteresis", &firmware::ControlTuning::hysteresis}};
-    for (const auto& [key, member] : keys) {
-      if (const toml::node* v = tt.get(key))
-        t.*member = number(*v, std::string("[thresholds] ") + key);
+    for (const firmware::TuningField& f : firmware::ControlTuning::fields()) {
+      const toml::node* v = std::string(f.table) == "thresholds" ? tt.get(f.key) : nullptr;
+      if (v != nullptr) t.*f.member = number(*v, std::string("[thresholds] ") + f.key);
     }
     firmware::ControlStageConfig c = defaults;
     if (const std::string e = t.apply(c); !e.empty()) fail(tt.source(), "[thresholds]: " + e);
@@ -95,16 +90,10 @@ void parse_tuning(const toml::table& root, firmware::ControlTuning& out) {
     const toml::table& gt = table(*n, "gains");
     check_keys(gt, {"k1", "obstacle_memory_ms", "impedance_m", "impedance_d", "nullspace_k"},
                "[gains]");
-    const std::pair<const char*, std::optional<double> firmware::ControlTuning::*> keys[] = {
-        {"k1", &firmware::ControlTuning::k1},
-        {"obstacle_memory_ms", &firmware::ControlTuning::obstacle_memory_ms},
-        {"impedance_m", &firmware::ControlTuning::impedance_m},
-        {"impedance_d", &firmware::ControlTuning::impedance_d},
-        {"nullspace_k", &firmware::ControlTuning::nullspace_k}};
-    for (const auto& [key, member] : keys) {
-      const toml::node* v = gt.get(key);
+    for (const firmware::TuningField& f : firmware::ControlTuning::fields()) {
+      const toml::node* v = std::string(f.table) == "gains" ? gt.get(f.key) : nullptr;
       if (v == nullptr) continue;
-      t.*member = number(*v, std::string("[gains] ") + key);
+      t.*f.member = number(*v, std::string("[gains] ") + f.key);
       firmware::ControlStageConfig c = defaults;
       if (const std::string e = t.apply(c); !e.empty()) fail(v->source(), "[gains] " + e);
     }
