@@ -76,6 +76,7 @@ bool QpInputBuilder::build(const RobotModel& model, const std::array<JointVec, k
     x.q_k = q_k[ai];
     x.qd_k = qd_k[ai];
     x.qd_ic = ref[ai].qd_ic;
+    x.q_ic = ref[ai].q_ic;
     x.x_k = now_[ai].x_task;
     x.R_k = now_[ai].T_world_tcp.linear();
     x.R_ref = ref_[ai].T_world_tcp.linear();
@@ -126,6 +127,13 @@ const char* QpLawConfig::validate() const noexcept {
   if (!std::isfinite(soft_row_weight) || !(soft_row_weight > 0.0) ||
       !std::isfinite(hard_row_weight) || !(hard_row_weight > 0.0))
     return "soft_row_weight and hard_row_weight must be positive";
+  if (!std::isfinite(null_row_weight) || !(null_row_weight > 0.0))
+    return "null_row_weight must be positive";
+  if (!std::isfinite(reference_speed_headroom) || reference_speed_headroom < 0.0)
+    return "reference_speed_headroom must be finite and non-negative";
+  if (!std::isfinite(posture_weight) || posture_weight < 0.0 || !std::isfinite(posture_gain) ||
+      posture_gain < 0.0)
+    return "posture_weight and posture_gain must be finite and non-negative";
   if (!std::isfinite(braking_share) || !(braking_share > 0.0) || braking_share > 1.0)
     return "braking_share must be in (0, 1]";
   if (!std::isfinite(velocity_share) || !(velocity_share > 0.0) || velocity_share > 1.0)
@@ -280,6 +288,22 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
     }
   }
 
+  // Relaxed retries only: the rows no longer fix every joint, and the arm is drawn toward the
+  // controller's configuration (QpLawConfig::posture_weight). Without it the least-squares
+  // rows leave the self-motion to the evasive velocity, which can carry joints into their
+  // position limits, where the TCP rows cannot be met again once the person has gone.
+  if (relax >= 1 && cfg_.posture_weight > 0.0) {
+    for (int a = 0; a < kArms; ++a) {
+      const QpArmInput& arm = in.arm[static_cast<std::size_t>(a)];
+      for (int j = 0; j < kJoints; ++j) {
+        const int v = a * kJoints + j;
+        const double qd_t = arm.qd_ic(j) + cfg_.posture_gain * (arm.q_ic(j) - arm.q_k(j));
+        problem_.Q(v, v) += cfg_.posture_weight;
+        problem_.f(v) -= cfg_.posture_weight * (second ? (qd_t - arm.qd_k(j)) / dt_s : qd_t);
+      }
+    }
+  }
+
   // Task rows of each constrained arm: (6.4)/(6.6) first order, (6.11) second order. In the
   // dual-arm skill the leader (left) arm carries its TCP rows and the relative pose sets the
   // follower's TCP, (6.10)/(6.12); the follower keeps the row of its swivel, the one degree of
@@ -309,7 +333,9 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
       if (relax >= 2 || (relax == 1 && arm.hard[k] == 0)) {
         // Retry after infeasibility: the row becomes a heavily weighted cost term.
         add_cost_row(arm.J.row(i), a, rhs,
-                     arm.hard[k] != 0 ? cfg_.hard_row_weight : cfg_.soft_row_weight);
+                     arm.hard[k] != 0    ? cfg_.hard_row_weight
+                     : i == kTaskDim - 1 ? cfg_.null_row_weight
+                                         : cfg_.soft_row_weight);
       } else {
         add_eq_row(arm.J.row(i), a, rhs);
       }
@@ -377,11 +403,20 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
     const auto ai = static_cast<std::size_t>(a);
     auto lb = problem_.lb.segment<kJoints>(a * kJoints);
     auto ub = problem_.ub.segment<kJoints>(a * kJoints);
-    const JointBoundStatus s = second
-                                   ? next_acceleration_bounds(cfg_.joint_limits[ai], in.arm[ai].q_k,
-                                                              in.arm[ai].qd_k, dt_s, lb, ub)
-                                   : next_velocity_bounds(cfg_.joint_limits[ai], in.arm[ai].q_k,
-                                                          in.arm[ai].qd_k, dt_s, lb, ub);
+    // The viability margin (velocity_share) is raised per joint to the controller reference's
+    // speed plus headroom: the margin is for the law's own motions, and must not hold an arm
+    // below the path the controller planned (eq. 6.2's velocity limit stays the bound).
+    ArmJointLimits lim = cfg_.joint_limits[ai];
+    for (int j = 0; j < kJoints; ++j) {
+      auto& l = lim[static_cast<std::size_t>(j)];
+      const double v = in.arm[ai].qd_ic(j);
+      const double need = v > 0.0 ? v / l.qd_max_radps : (v < 0.0 ? v / l.qd_min_radps : 0.0);
+      if (std::isfinite(need) && need + cfg_.reference_speed_headroom > l.velocity_share)
+        l.velocity_share = std::min(1.0, need + cfg_.reference_speed_headroom);
+    }
+    const JointBoundStatus s =
+        second ? next_acceleration_bounds(lim, in.arm[ai].q_k, in.arm[ai].qd_k, dt_s, lb, ub)
+               : next_velocity_bounds(lim, in.arm[ai].q_k, in.arm[ai].qd_k, dt_s, lb, ub);
     if (static_cast<int>(s) > static_cast<int>(worst)) worst = s;
   }
 

@@ -118,6 +118,19 @@ struct QpLawConfig {
   /// Share of the joint velocity limits the law uses (KinematicLimits::velocity_share): fast
   /// self-motion makes J̇q̇ larger than the acceleration limits can compensate in the hard rows.
   double velocity_share = 0.5;
+  /// A joint whose controller reference moves faster than velocity_share allows gets the
+  /// reference's share of its limit plus this headroom (capped at the full limit), so the margin
+  /// never holds an arm below the speed of the path the controller planned for it.
+  double reference_speed_headroom = 0.25;
+  /// Weight of the null row (the swivel) in the relaxed retries, below soft_row_weight: when
+  /// the rows cannot all be met, the TCP coordinates go first and the swivel takes what is left.
+  double null_row_weight = 10.0;
+  /// Posture of the relaxed retries: each joint is drawn toward the controller's configuration,
+  /// target velocity q̇_ic + posture_gain (q_ic − q_k), with this weight per joint, so that an
+  /// arm whose rows cannot all be met drifts back toward the controller's arm configuration
+  /// rather than into its joint limits. 0 turns it off.
+  double posture_weight = 100.0;
+  double posture_gain = 2.0;  ///< 1/s
   std::array<UnilateralLimitConfig, kMaxUnilateralLimits> unilateral{};
   int n_unilateral = 0;
   QpSettings solver{};
@@ -151,6 +164,7 @@ struct QpArmInput {
   TaskVec xdd_ret = TaskVec::Zero();
   JointVec qd_ev = JointVec::Zero();  ///< evasive velocity, eq. (3.10)
   JointVec qd_ic = JointVec::Zero();  ///< controller velocity (follower regularisation)
+  JointVec q_ic = JointVec::Zero();   ///< controller position (posture of relaxed retries)
 };
 
 /// The dual-arm skill: the right TCP's pose in the left TCP frame is held (eqs. (6.7)–(6.8)).

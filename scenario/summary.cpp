@@ -170,6 +170,11 @@ const TickDerived& SummaryAccumulator::add_tick(const TickInput& in) noexcept {
         tick_err = std::max(tick_err, err);
         if (!returning) held = std::max(held, err);
       }
+      const double path = (ks.x_task.head<3>() - kr.x_task.head<3>()).norm();
+      if (path > sum_.path_error_m[ai] || sum_.path_error_at_s[ai] < 0.0) {
+        sum_.path_error_m[ai] = path;
+        sum_.path_error_at_s[ai] = in.t_s;
+      }
       h.position_m = std::max(h.position_m, d_.hard_pos_err_m[ai]);
       h.orientation_rad = std::max(h.orientation_rad, d_.hard_ori_err_rad[ai]);
     }
@@ -388,6 +393,8 @@ nlohmann::ordered_json summary_json(const RunSummary& s, const Scenario& sc) {
   j["suspensions"] = s.suspensions;
   j["resumptions"] = s.resumptions;
   j["hard_constraint_max_error"] = hard_json(s.hard_error);
+  j["path_error_max_m"] = per_arm(s.path_error_m, [](double v) { return v; });
+  j["path_error_max_at_s"] = per_arm(s.path_error_at_s, first_json);
   j["qp_relaxed_ticks"] = s.qp_relaxed_ticks;
   j["qp_fallback_ticks"] = s.qp_fallback_ticks;
   j["joint_limit_violations"] = total(s.limit_violations);

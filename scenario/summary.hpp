@@ -79,6 +79,10 @@ struct RunSummary {
   std::array<std::int64_t, 2> modified_ticks{};       ///< the law made the set point
   std::array<RelaxedCycles, 2> relaxed_cycles{};
   std::array<HardError, 2> hard_error{};
+  /// Largest distance of the sent TCP position from the reference's while the arm runs a skill
+  /// (every coordinate class, relaxed or not), and the time of it; -1: no skill ran.
+  std::array<double, 2> path_error_m{};
+  std::array<double, 2> path_error_at_s{-1.0, -1.0};
   std::array<LimitViolations, 2> limit_violations{};      ///< of the sent set points
   std::array<LimitViolations, 2> ref_limit_violations{};  ///< of the controller's reference
   std::array<double, 2> first_violation_s{-1.0, -1.0};    ///< first sent violation; -1: none

@@ -354,7 +354,10 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
 // THEN joint position / velocity / acceleration limits are never exceeded, the hard
 //      coordinates stay on their reference, and the run really moved the arms and pressed a
 //      joint against its limit
+//      (the posture pull of the relaxed retries is off here: it keeps the joints away from
+//      their limits, which this test is meant to press; the next test runs it)
 TEST_F(QpLawTest, LongRandomSingleArmRunsKeepLimitsAndHardCoordinates) {
+  cfg_.posture_weight = 0.0;
   for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
     for (const std::uint64_t seed : kSeeds) {
       cfg_.order = order;
@@ -375,6 +378,38 @@ TEST_F(QpLawTest, LongRandomSingleArmRunsKeepLimitsAndHardCoordinates) {
       EXPECT_GT(st.max_evasion, 0.05) << to_string(order) << " seed " << seed;
       EXPECT_EQ(st.fallbacks, 0) << to_string(order) << " seed " << seed;
       // AND (almost) no step needed the least-squares relaxation of the hard rows
+      EXPECT_LE(st.level_steps[2], 5) << to_string(order) << " seed " << seed;
+    }
+  }
+}
+
+// GIVEN the same random single-arm runs with the posture pull of the relaxed retries on
+//       (QpLawConfig::posture_weight, the default)
+// WHEN the pushes and relaxations of 40 s run in closed loop, in both orders
+// THEN the hard coordinates and the limits hold as without it, AND no joint is carried to
+//      within 0.01 rad of a position limit (the test above, without the pull, presses joints
+//      against them): where the rows cannot all be met, the arm goes back
+//      toward the controller's configuration instead of drifting with the evasive velocity
+TEST_F(QpLawTest, RelaxedRetriesDrawTheArmTowardTheControllersConfiguration) {
+  ASSERT_GT(cfg_.posture_weight, 0.0);
+  for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
+    for (const std::uint64_t seed : kSeeds) {
+      cfg_.order = order;
+      const bool first = order == QpOrder::kFirstOrder;
+      const RunStats st = closed_loop(model_, cfg_, "222331", "222331", false, 10'000, seed,
+                                      cfg_.joint_limits[0], cfg_.joint_limits[1],
+                                      first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
+      ASSERT_FALSE(HasFatalFailure());
+      std::printf(
+          "%s order single with posture, seed %d: hard %.2e, closest limit %.2e rad, "
+          "evasion %.3f m\n",
+          to_string(order), static_cast<int>(seed), st.max_hard_error, st.closest_limit,
+          st.max_evasion);
+      EXPECT_EQ(st.steps, 10'000);
+      EXPECT_LT(st.max_hard_error, kHardTol) << to_string(order) << " seed " << seed;
+      EXPECT_GT(st.closest_limit, 0.01) << to_string(order) << " seed " << seed;
+      EXPECT_GT(st.max_evasion, 0.05) << to_string(order) << " seed " << seed;
+      EXPECT_EQ(st.fallbacks, 0) << to_string(order) << " seed " << seed;
       EXPECT_LE(st.level_steps[2], 5) << to_string(order) << " seed " << seed;
     }
   }

@@ -166,6 +166,25 @@ void expect_limits_kept(const nlohmann::json& j, const Trace& t) {
   }
 }
 
+/// The TCP position's distance from the reference's on the last tick of every skill of an arm:
+/// the arm is back on the controller's path when the controller moves on.
+double worst_skill_end_path_error(const Trace& t, const char* arm) {
+  const std::string a(arm);
+  const std::size_t skill = t.col("skill_" + a);
+  double worst = 0.0;
+  for (std::size_t r = 0; r + 1 < t.rows.size(); ++r) {
+    if (t.rows[r][skill] == "0" || t.rows[r][skill] == t.rows[r + 1][skill]) continue;
+    double d2 = 0.0;
+    for (const char* c : {"x", "y", "z"}) {
+      const double e = std::stod(t.rows[r][t.col(std::string(c) + "_" + a)]) -
+                       std::stod(t.rows[r][t.col(std::string(c) + "_ref_" + a)]);
+      d2 += e * e;
+    }
+    worst = std::max(worst, std::sqrt(d2));
+  }
+  return worst;
+}
+
 nlohmann::json run(const std::string& name, const std::string& tag) {
   const Scenario s = load(name);
   const RunSummary sum = run_lockstep(s, out_dir(tag));
@@ -222,6 +241,12 @@ TEST(Scenario, EmptyCellCompletesAndNeverRelaxes) {
     for (const char* c : {"null", "soft", "skill"})
       EXPECT_EQ(j["relaxed_cycles"][arm][c], 0) << arm << " " << c;
   }
+  // nor does the QP law relax its rows (docs/qp-law.md): the TCPs stay on the controller's
+  // path (measured 2.2 and 3.2 mm, the first tick of a move and the fastest joint's turn)
+  EXPECT_EQ(j["qp_relaxed_ticks"], 0);
+  EXPECT_EQ(j["qp_fallback_ticks"], 0);
+  for (const char* arm : {"left", "right"})
+    EXPECT_LT(j["path_error_max_m"][arm].get<double>(), 5e-3) << arm;
   std::ifstream trace(out_dir("empty") + "/trace.csv");
   std::string line;
   std::getline(trace, line);
@@ -272,7 +297,7 @@ TEST(Scenario, DefaultRelaxesSuspendsAndCompletes) {
   const nlohmann::json j = run("default", "default");
   EXPECT_TRUE(j["completed"].get<bool>());
   expect_all_skills_ran(j);
-  // above CDF_high on one of the arms (the right one: measured 5.65; the left arm's evasion
+  // above CDF_high on one of the arms (the right one: measured 3.56; the left arm's evasion
   // keeps it at 2.80 since the follower's swivel holds in the dual-arm skill)
   EXPECT_GT(std::max(j["max_danger"]["left"].get<double>(), j["max_danger"]["right"].get<double>()),
             3.0);
@@ -285,7 +310,14 @@ TEST(Scenario, DefaultRelaxesSuspendsAndCompletes) {
   EXPECT_EQ(j["safe_stops"], 0);
   // the hard coordinates (rx ry of the dual-arm skill) follow the reference
   EXPECT_LT(j["hard_constraint_max_error"]["max"].get<double>(), 1e-3);
-  expect_limits_kept(j, read_trace(out_dir("default") + "/trace.csv"));
+  const Trace tr = read_trace(out_dir("default") + "/trace.csv");
+  expect_limits_kept(j, tr);
+  // after the visitors each arm is back on the controller's path by the end of its skill:
+  // the evasion did not leave it in another arm configuration with joints at their limits
+  // (measured: within the trace's 1 µm; the right arm's skill 3 ended 41 cm off before the
+  // relaxed retries drew the arm toward the controller's configuration, docs/qp-law.md)
+  EXPECT_LT(worst_skill_end_path_error(tr, "l"), 5e-3);
+  EXPECT_LT(worst_skill_end_path_error(tr, "r"), 5e-3);
   // the law evades by self-motion and by the soft coordinates; nothing is done in the
   // null space alone without the law making the set point
   EXPECT_GT(j["relaxed_cycles"]["left"]["null"].get<int>(), 0);
