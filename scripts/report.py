@@ -265,6 +265,8 @@ def headline(s):
         ("hard constraint error", "%.2e m, %.2e rad (held, no return running: %.2e m, %.2e rad)"
          % (h["position_m"], h["orientation_rad"], h["held"]["position_m"],
             h["held"]["orientation_rad"])),
+        ("TCP off the path (left / right)", " / ".join(
+            fmt_dist(s.get("path_error_max_m", {}).get(a)) for a in ("left", "right"))),
         ("joint limit violations", violations(s)),
         ("safe stops / faults", "%d / %s" % (s["safe_stops"],
                                             ", ".join(s["faults"]["firmware_faults"]) or "none")),

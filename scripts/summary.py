@@ -29,6 +29,10 @@ def main():
     print(f"   {s.get('suspensions', 0)} suspension(s), {s.get('resumptions', 0)} resumption(s); "
           f"deadline misses {s.get('deadline_misses', 0)}"
           + (f", max execution {s['max_exec_us']:.0f} us" if "max_exec_us" in s else ""))
+    pe = s.get("path_error_max_m")
+    if pe:
+        print("   TCP off the controller's path at most: "
+              + ", ".join(f"{a} {fmt_m(pe.get(a))}" for a in ("left", "right")))
     for key in ("hard_constraint_max_error", "joint_limit_violations", "safe_stops"):
         if key in s:
             v = s[key]
