@@ -542,7 +542,8 @@ TEST_F(QpLawTest, UnreachableReferenceIsTrackedWithinTheLimits) {
 
 // GIVEN a configured law and builder
 // WHEN 2,000 dual-arm second-order steps run
-// THEN step() and build() never touch the heap
+// THEN step() and build() never touch the heap, the relaxed retries (a far reference every
+//      tenth step) included
 TEST_F(QpLawTest, StepDoesNotAllocate) {
   QpLaw law;
   ASSERT_TRUE(law.configure(cfg_));
@@ -558,14 +559,17 @@ TEST_F(QpLawTest, StepDoesNotAllocate) {
   const Eigen::Isometry3d T0 = in.rel.T_rel;
   const std::size_t before = tcss::test::alloc_count();
   int solved = 0;
+  int relaxed = 0;
   for (int k = 0; k < 2000; ++k) {
     (void)builder.build(model_, q, qd, ref, true, in);
     in.rel.T_rel_ref = T0;
     in.arm[0].cs = cs_for("222331", 2);
     in.arm[0].qd_ev = JointVec::Constant(k % 200 < 100 ? 0.3 : -0.3);
     in.arm[1].qd_ev = -in.arm[0].qd_ev;
+    if (k % 10 == 9) in.arm[0].x_ref[0] += 1.0;  // no joint acceleration reaches it
     law.step(in, kDt, out);
     solved += out.status == QpStatus::kOptimal ? 1 : 0;
+    relaxed += out.relaxation > 0 ? 1 : 0;
     for (int a = 0; a < kArms; ++a) {
       q[a] = out.q_ref[a];
       qd[a] = out.qd_ref[a];
@@ -573,6 +577,7 @@ TEST_F(QpLawTest, StepDoesNotAllocate) {
   }
   EXPECT_EQ(tcss::test::alloc_count() - before, 0u);
   EXPECT_EQ(solved, 2000);
+  EXPECT_GE(relaxed, 200);
 }
 
 }  // namespace
