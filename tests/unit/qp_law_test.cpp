@@ -349,6 +349,39 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
   return st;
 }
 
+/// 40 s of random danger levels and evasive pushes on single-arm skills with hard tilt axes
+/// ("222331") on both arms, in both orders and for every seed, with the assertions both tests
+/// below share; `pressed` says whether a joint must reach its limit (< 0.01 rad) or must not.
+void random_single_arm_runs(QpLawConfig& cfg, const RobotModel& model, const char* label,
+                            bool pressed) {
+  for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
+    for (const std::uint64_t seed : kSeeds) {
+      cfg.order = order;
+      const bool first = order == QpOrder::kFirstOrder;
+      const RunStats st = closed_loop(model, cfg, "222331", "222331", false, 10'000, seed,
+                                      cfg.joint_limits[0], cfg.joint_limits[1],
+                                      first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
+      ASSERT_FALSE(::testing::Test::HasFatalFailure());
+      std::printf(
+          "%s order %s, seed %d: hard %.2e, closest limit %.2e rad, evasion %.3f m, "
+          "relaxed %d (hard rows %d), fallbacks %d\n",
+          to_string(order), label, static_cast<int>(seed), st.max_hard_error, st.closest_limit,
+          st.max_evasion, st.softened, st.hard_relaxed, st.fallbacks);
+      print_levels(st);
+      EXPECT_EQ(st.steps, 10'000);
+      EXPECT_LT(st.max_hard_error, kHardTol) << to_string(order) << " seed " << seed;
+      if (pressed)
+        EXPECT_LT(st.closest_limit, 0.01) << to_string(order) << " seed " << seed;
+      else
+        EXPECT_GT(st.closest_limit, 0.01) << to_string(order) << " seed " << seed;
+      EXPECT_GT(st.max_evasion, 0.05) << to_string(order) << " seed " << seed;
+      EXPECT_EQ(st.fallbacks, 0) << to_string(order) << " seed " << seed;
+      // AND (almost) no step needed the least-squares relaxation of the hard rows
+      EXPECT_LE(st.level_steps[2], 5) << to_string(order) << " seed " << seed;
+    }
+  }
+}
+
 // GIVEN single-arm skills with hard tilt axes ("222331") on both arms
 // WHEN 40 s of random danger levels and evasive pushes run in closed loop, in both orders
 // THEN joint position / velocity / acceleration limits are never exceeded, the hard
@@ -358,29 +391,7 @@ RunStats closed_loop(const RobotModel& model, const QpLawConfig& cfg, const char
 //      their limits, which this test is meant to press; the next test runs it)
 TEST_F(QpLawTest, LongRandomSingleArmRunsKeepLimitsAndHardCoordinates) {
   cfg_.posture_weight = 0.0;
-  for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
-    for (const std::uint64_t seed : kSeeds) {
-      cfg_.order = order;
-      const bool first = order == QpOrder::kFirstOrder;
-      const RunStats st = closed_loop(model_, cfg_, "222331", "222331", false, 10'000, seed,
-                                      cfg_.joint_limits[0], cfg_.joint_limits[1],
-                                      first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
-      ASSERT_FALSE(HasFatalFailure());
-      std::printf(
-          "%s order single, seed %d: hard %.2e, closest limit %.2e rad, evasion %.3f m, "
-          "relaxed %d (hard rows %d), fallbacks %d\n",
-          to_string(order), static_cast<int>(seed), st.max_hard_error, st.closest_limit,
-          st.max_evasion, st.softened, st.hard_relaxed, st.fallbacks);
-      print_levels(st);
-      EXPECT_EQ(st.steps, 10'000);
-      EXPECT_LT(st.max_hard_error, kHardTol) << to_string(order) << " seed " << seed;
-      EXPECT_LT(st.closest_limit, 0.01) << to_string(order) << " seed " << seed;
-      EXPECT_GT(st.max_evasion, 0.05) << to_string(order) << " seed " << seed;
-      EXPECT_EQ(st.fallbacks, 0) << to_string(order) << " seed " << seed;
-      // AND (almost) no step needed the least-squares relaxation of the hard rows
-      EXPECT_LE(st.level_steps[2], 5) << to_string(order) << " seed " << seed;
-    }
-  }
+  random_single_arm_runs(cfg_, model_, "single", true);
 }
 
 // GIVEN the same random single-arm runs with the posture pull of the relaxed retries on
@@ -392,27 +403,7 @@ TEST_F(QpLawTest, LongRandomSingleArmRunsKeepLimitsAndHardCoordinates) {
 //      toward the controller's configuration instead of drifting with the evasive velocity
 TEST_F(QpLawTest, RelaxedRetriesDrawTheArmTowardTheControllersConfiguration) {
   ASSERT_GT(cfg_.posture_weight, 0.0);
-  for (QpOrder order : {QpOrder::kFirstOrder, QpOrder::kSecondOrder}) {
-    for (const std::uint64_t seed : kSeeds) {
-      cfg_.order = order;
-      const bool first = order == QpOrder::kFirstOrder;
-      const RunStats st = closed_loop(model_, cfg_, "222331", "222331", false, 10'000, seed,
-                                      cfg_.joint_limits[0], cfg_.joint_limits[1],
-                                      first ? kEvasionFirst : kEvasion, first ? kPushFirst : kPush);
-      ASSERT_FALSE(HasFatalFailure());
-      std::printf(
-          "%s order single with posture, seed %d: hard %.2e, closest limit %.2e rad, "
-          "evasion %.3f m\n",
-          to_string(order), static_cast<int>(seed), st.max_hard_error, st.closest_limit,
-          st.max_evasion);
-      EXPECT_EQ(st.steps, 10'000);
-      EXPECT_LT(st.max_hard_error, kHardTol) << to_string(order) << " seed " << seed;
-      EXPECT_GT(st.closest_limit, 0.01) << to_string(order) << " seed " << seed;
-      EXPECT_GT(st.max_evasion, 0.05) << to_string(order) << " seed " << seed;
-      EXPECT_EQ(st.fallbacks, 0) << to_string(order) << " seed " << seed;
-      EXPECT_LE(st.level_steps[2], 5) << to_string(order) << " seed " << seed;
-    }
-  }
+  random_single_arm_runs(cfg_, model_, "single with posture", false);
 }
 
 // GIVEN the dual-arm tray skill (left "222331": tray level, relative pose hard)
