@@ -318,6 +318,158 @@ std::array<KinematicsStatus, kArms> compute_robot_kinematics(
   return status;
 }
 
+namespace {
+
+/// Position, velocity and Jacobian of point p of the kinematics (0..6: joint origins, 7: TCP).
+struct PointState {
+  const Vec3* r;
+  const Vec3* v;
+  const PointJacobian* J;
+};
+
+PointState point_state(const ArmKinematics& k, int p) noexcept {
+  if (p < kJoints) {
+    const LinkSegment& l = k.links[static_cast<std::size_t>(p)];
+    return {&l.r_start_m, &l.v_start_mps, &l.J_start};
+  }
+  const LinkSegment& l = k.links[kLinks - 1];
+  return {&l.r_end_m, &l.v_end_mps, &l.J_end};
+}
+
+/// d/dt of point p's Jacobian: column j < p is (ω_j × z_j) × (r_p − r_j) + z_j × (v_p − v_j).
+void point_jacobian_rate(const ArmKinematics& k, const std::array<Vec3, kJoints>& zdot, int p,
+                         PointJacobian& Jd) noexcept {
+  const PointState s = point_state(k, p);
+  for (int j = 0; j < kJoints; ++j) {
+    if (j < p) {
+      const LinkSegment& lj = k.links[static_cast<std::size_t>(j)];
+      const Vec3 z_j = k.J_tcp.block<3, 1>(3, j);
+      Jd.col(j) = zdot[static_cast<std::size_t>(j)].cross(*s.r - lj.r_start_m) +
+                  z_j.cross(*s.v - lj.v_start_mps);
+    } else {
+      Jd.col(j).setZero();
+    }
+  }
+}
+
+}  // namespace
+
+void task_jacobian_rate(const ArmModel& arm, const ArmKinematics& k, const JointVec& qdot_radps,
+                        TaskJacobian& Jdot) noexcept {
+  // ż_j = ω_j × z_j, ω_j = Σ_{i<j} q̇_i z_i.
+  std::array<Vec3, kJoints> zdot;
+  Vec3 omega = Vec3::Zero();
+  for (int j = 0; j < kJoints; ++j) {
+    const Vec3 z_j = k.J_tcp.block<3, 1>(3, j);
+    zdot[static_cast<std::size_t>(j)] = omega.cross(z_j);
+    omega += qdot_radps(j) * z_j;
+  }
+  PointJacobian Jd_tcp;
+  point_jacobian_rate(k, zdot, kJoints, Jd_tcp);
+  Jdot.topRows<3>() = Jd_tcp;
+  for (int j = 0; j < kJoints; ++j)
+    Jdot.block<3, 1>(3, j) = zdot[static_cast<std::size_t>(j)];
+
+  // Swivel row (see swivel_jacobian): row = (b da − a db)/N, N = a² + b², with da, db the
+  // gradients of eq. (2.1)'s atan2 arguments; its rate is
+  //   (ḃ da + b ḋa − ȧ db − a ḋb)/N − row Ṅ/N,  Ṅ = 2(a ȧ + b ḃ),  ȧ = da q̇, ḃ = db q̇.
+  const PointState O = point_state(k, arm.swivel.shoulder);
+  const PointState E = point_state(k, arm.swivel.elbow);
+  const PointState W = point_state(k, arm.swivel.wrist);
+  const Vec3 z = arm.T_world_base.linear().col(2);
+  // The same test as the kinematics' (a zero swivel row there, a zero rate here).
+  if (swivel_angle(*O.r, *E.r, *W.r, z).degenerate) {
+    Jdot.row(6).setZero();
+    return;
+  }
+  const Vec3 e = *E.r - *O.r;
+  const Vec3 d = *W.r - *O.r;
+  const double d_norm = d.norm();
+  PointJacobian Jd_O;
+  PointJacobian Jd_E;
+  PointJacobian Jd_W;
+  point_jacobian_rate(k, zdot, arm.swivel.shoulder, Jd_O);
+  point_jacobian_rate(k, zdot, arm.swivel.elbow, Jd_E);
+  point_jacobian_rate(k, zdot, arm.swivel.wrist, Jd_W);
+
+  // Every row here is a sum of vᵀJ_e, vᵀD, vᵀJ̇_e and vᵀḊ with J_e = J_E − J_O, D = J_W − J_O:
+  // J_w = P D / |d| with P = I − w wᵀ, so vᵀJ_w = (P v / |d|)ᵀ D (P is symmetric), and
+  // J̇_w = (Ṗ D + P Ḋ)/|d| − (|d|˙/|d|) J_w with Ṗ = −(ẇ wᵀ + w ẇᵀ). Only 3-vectors are formed.
+  const Vec3 w = d / d_norm;
+  const double a = e.dot(w.cross(z));
+  const double b = -z.dot(e) + w.dot(e) * w.dot(z);
+  const auto P_times = [&w](const Vec3& v) noexcept { return Vec3(v - w.dot(v) * w); };
+  const Vec3 e_dot = *E.v - *O.v;
+  const Vec3 d_dot = *W.v - *O.v;
+  const double d_norm_dot = w.dot(d_dot);
+  const Vec3 w_dot = P_times(d_dot) / d_norm;
+  const auto P_dot_times = [&w, &w_dot](const Vec3& v) noexcept {
+    return Vec3(-(w_dot * w.dot(v) + w * w_dot.dot(v)));
+  };
+  const Vec3 wxz = w.cross(z);
+  const Vec3 zxe = z.cross(e);
+  const double wz = w.dot(z);
+  const double we = w.dot(e);
+  const Vec3 db_e = -z + wz * w;      // ∂b/∂e
+  const Vec3 db_w = wz * e + we * z;  // ∂b/∂w
+  // da = αaᵀJ_e + βaᵀD, db = αbᵀJ_e + βbᵀD.
+  const Vec3& alpha_a = wxz;
+  const Vec3 beta_a = P_times(zxe) / d_norm;
+  const Vec3& alpha_b = db_e;
+  const Vec3 beta_b = P_times(db_w) / d_norm;
+  const double a_dot = alpha_a.dot(e_dot) + beta_a.dot(d_dot);
+  const double b_dot = alpha_b.dot(e_dot) + beta_b.dot(d_dot);
+  // ḋa = γaᵀJ_e + αaᵀJ̇_e + δaᵀD + βaᵀḊ, and the same for b.
+  const Vec3 gamma_a = w_dot.cross(z);
+  const Vec3 delta_a =
+      (P_times(z.cross(e_dot)) + P_dot_times(zxe)) / d_norm - (d_norm_dot / d_norm) * beta_a;
+  const double wz_dot = w_dot.dot(z);
+  const double we_dot = w_dot.dot(e) + w.dot(e_dot);
+  const Vec3 gamma_b = wz_dot * w + wz * w_dot;                // d/dt ∂b/∂e
+  const Vec3 db_w_dot = wz_dot * e + wz * e_dot + we_dot * z;  // d/dt ∂b/∂w
+  const Vec3 delta_b =
+      (P_times(db_w_dot) + P_dot_times(db_w)) / d_norm - (d_norm_dot / d_norm) * beta_b;
+  const double N = a * a + b * b;
+  const double N_dot = 2.0 * (a * a_dot + b * b_dot);
+  const double s = N_dot / N;
+  // row = (b da − a db)/N; its rate is (ḃ da + b ḋa − ȧ db − a ḋb)/N − row Ṅ/N.
+  const Vec3 row_e = (b * alpha_a - a * alpha_b) / N;
+  const Vec3 row_d = (b * beta_a - a * beta_b) / N;
+  const Vec3 c_e = (b_dot * alpha_a + b * gamma_a - a_dot * alpha_b - a * gamma_b) / N - s * row_e;
+  const Vec3 c_d = (b_dot * beta_a + b * delta_a - a_dot * beta_b - a * delta_b) / N - s * row_d;
+  const PointJacobian J_e = *E.J - *O.J;
+  const PointJacobian D = *W.J - *O.J;
+  Jdot.row(6).noalias() = c_e.transpose() * J_e;
+  Jdot.row(6).noalias() += c_d.transpose() * D;
+  Jdot.row(6).noalias() += row_e.transpose() * (Jd_E - Jd_O);
+  Jdot.row(6).noalias() += row_d.transpose() * (Jd_W - Jd_O);
+}
+
+Eigen::Matrix<double, kTcpDim, 1> relative_jacobian_rate_qdot(
+    const ArmKinematics& left, const ArmKinematics& right, const JointVec& qd_left,
+    const JointVec& qd_right, const TaskJacobian& Jdot_left,
+    const TaskJacobian& Jdot_right) noexcept {
+  const Mat3 R_L_T = left.T_world_tcp.linear().transpose();
+  const Vec3 p_rel = R_L_T * (right.T_world_tcp.translation() - left.T_world_tcp.translation());
+  const Vec3 v_L = left.J_tcp.topRows<3>() * qd_left;
+  const Vec3 w_L = left.J_tcp.bottomRows<3>() * qd_left;
+  const Vec3 v_R = right.J_tcp.topRows<3>() * qd_right;
+  const Vec3 w_R = right.J_tcp.bottomRows<3>() * qd_right;
+  const Vec3 a_L = Jdot_left.topRows<3>() * qd_left;
+  const Vec3 al_L = Jdot_left.middleRows<3>(3) * qd_left;
+  const Vec3 a_R = Jdot_right.topRows<3>() * qd_right;
+  const Vec3 al_R = Jdot_right.middleRows<3>(3) * qd_right;
+  const Vec3 dv = v_R - v_L;
+  const Vec3 dw = w_R - w_L;
+  const Vec3 wL_in_L = R_L_T * w_L;
+  const Vec3 p_rel_dot = R_L_T * dv + p_rel.cross(wL_in_L);
+  Eigen::Matrix<double, kTcpDim, 1> out;
+  out.head<3>() =
+      R_L_T * (a_R - a_L - w_L.cross(dv)) + p_rel_dot.cross(wL_in_L) + p_rel.cross(R_L_T * al_L);
+  out.tail<3>() = R_L_T * (al_R - al_L - w_L.cross(dw));
+  return out;
+}
+
 Eigen::Isometry3d relative_pose(const ArmKinematics& left, const ArmKinematics& right) noexcept {
   const Mat3 R_L_T = left.T_world_tcp.linear().transpose();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

@@ -73,6 +73,17 @@ enum class KinematicsParts : std::uint8_t {
     KinematicsParts parts = KinematicsParts::kAll,
     std::array<Eigen::Isometry3d, kLinks>* T_world_link = nullptr) noexcept;
 
+/// J̇_task, the time derivative of J_task along the joint velocity `k` was computed with (`k`
+/// from KinematicsParts::kAll with qdot_radps), in closed form: column j of a point's Jacobian,
+/// z_j × (r_p − r_j), changes at (ω_j × z_j) × (r_p − r_j) + z_j × (v_p − v_j), with
+/// ω_j = Σ_{i<j} q̇_i z_i the angular velocity of the link that carries axis j; the angular
+/// rows z_j at ω_j × z_j; the swivel row by differentiating eq. (2.1)'s row through its
+/// atan2 arguments. J̇_task q̇ is the task acceleration at q̈ = 0 (the J̇q̇ of eqs. 6.11–6.12).
+/// The swivel row is zero where the swivel is degenerate (as J_task's).
+/// @rt_safe
+void task_jacobian_rate(const ArmModel& arm, const ArmKinematics& k, const JointVec& qdot_radps,
+                        TaskJacobian& Jdot) noexcept;
+
 /// Both arms (index = Arm). Returns one status per arm.
 /// @rt_safe
 [[nodiscard]] std::array<KinematicsStatus, kArms> compute_robot_kinematics(
@@ -153,6 +164,18 @@ struct SwivelAngle {
 /// @rt_safe
 void relative_jacobian(const ArmKinematics& left, const ArmKinematics& right,
                        RelativeJacobian& J_rel) noexcept;
+
+/// J̇_rel q̇ of eq. (6.12), the relative acceleration at q̈ = 0, in the left TCP frame, from
+/// both arms' kinematics (kAll, computed with qd_L and qd_R) and their J̇_task
+/// (task_jacobian_rate): with a, α the TCP accelerations J̇q̇ and v, ω the TCP velocities,
+///   d/dt ṗ_rel = R_Lᵀ(Δa − ω_L × Δv) + ṗ_rel × (R_Lᵀω_L) + p_rel × (R_Lᵀα_L),
+///   d/dt ω_rel = R_Lᵀ(Δα − ω_L × Δω),
+/// Δ = right − left, ṗ_rel = R_LᵀΔv + p_rel × (R_Lᵀω_L) (the rows of eq. 6.7).
+/// @rt_safe
+[[nodiscard]] Eigen::Matrix<double, kTcpDim, 1> relative_jacobian_rate_qdot(
+    const ArmKinematics& left, const ArmKinematics& right, const JointVec& qd_left,
+    const JointVec& qd_right, const TaskJacobian& Jdot_left,
+    const TaskJacobian& Jdot_right) noexcept;
 
 /// Skew-symmetric S(v) with S(v) u = v x u.
 /// @rt_safe

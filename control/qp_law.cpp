@@ -55,19 +55,14 @@ bool QpInputBuilder::build(const RobotModel& model, const std::array<JointVec, k
                            const std::array<JointVec, kArms>& qd_k,
                            const std::array<ArmReference, kArms>& ref, bool dual,
                            QpLawInput& in) noexcept {
-  const double h = kDifferenceStep_s;
-  const JointVec zero = JointVec::Zero();
   for (int a = 0; a < kArms; ++a) {
     const auto ai = static_cast<std::size_t>(a);
     const ArmModel& arm = model.arms[ai];
     status_[ai] = compute_arm_kinematics(arm, q_k[ai], qd_k[ai], now_[ai]);
     if (status_[ai] == KinematicsStatus::kNonFiniteInput) return false;
-    const JointVec q_ahead = q_k[ai] + h * qd_k[ai];
-    // The step ahead needs the Jacobian only (Jdot), the reference the task quantities (x_ref,
-    // R_ref).
-    if (compute_arm_kinematics(arm, q_ahead, zero, ahead_[ai], KinematicsParts::kJacobian) ==
-            KinematicsStatus::kNonFiniteInput ||
-        compute_arm_kinematics(arm, ref[ai].q_ic, ref[ai].qd_ic, ref_[ai],
+    // J̇ along q̇_k in closed form; the reference needs the task quantities (x_ref, R_ref).
+    task_jacobian_rate(arm, now_[ai], qd_k[ai], Jdot_[ai]);
+    if (compute_arm_kinematics(arm, ref[ai].q_ic, ref[ai].qd_ic, ref_[ai],
                                KinematicsParts::kTask) == KinematicsStatus::kNonFiniteInput ||
         !ref[ai].qdd_ic.allFinite()) {
       return false;
@@ -81,7 +76,7 @@ bool QpInputBuilder::build(const RobotModel& model, const std::array<JointVec, k
     x.R_k = now_[ai].T_world_tcp.linear();
     x.R_ref = ref_[ai].T_world_tcp.linear();
     x.J = now_[ai].J_task;
-    const TaskJacobian Jdot = (ahead_[ai].J_task - now_[ai].J_task) / h;
+    const TaskJacobian& Jdot = Jdot_[ai];
     x.Jdot_qd = Jdot * qd_k[ai];
     x.x_ref = ref_[ai].x_task;
     x.xd_ref = ref_[ai].J_task * ref[ai].qd_ic;
@@ -91,11 +86,8 @@ bool QpInputBuilder::build(const RobotModel& model, const std::array<JointVec, k
   if (dual) {
     in.rel.T_rel = relative_pose(now_[0], now_[1]);
     relative_jacobian(now_[0], now_[1], in.rel.J_rel);
-    RelativeJacobian J_ahead;
-    relative_jacobian(ahead_[0], ahead_[1], J_ahead);
-    Eigen::Matrix<double, kQpVars, 1> qd;
-    qd << qd_k[0], qd_k[1];
-    in.rel.Jdot_qd = (J_ahead - in.rel.J_rel) * qd / h;
+    in.rel.Jdot_qd =
+        relative_jacobian_rate_qdot(now_[0], now_[1], qd_k[0], qd_k[1], Jdot_[0], Jdot_[1]);
   }
   return true;
 }
@@ -420,9 +412,30 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
     if (static_cast<int>(s) > static_cast<int>(worst)) worst = s;
   }
 
-  // Only the rows used are copied into the problem.
-  problem_.A = A_rows_.topRows(n_eq_);
-  problem_.b = b_rows_.head(n_eq_);
+  // Only the rows used are copied into the problem. In the dual-arm problem the leader's own
+  // rows come first and are marked, so that the solver reduces them over the leader's joints
+  // alone before the relative pose and the follower's row (QpProblem::eq_lead_rows).
+  problem_.eq_lead_rows = 0;
+  problem_.eq_lead_cols = 0;
+  if (dual) {
+    problem_.A.resize(n_eq_, kQpVars);
+    problem_.b.resize(n_eq_);
+    int k = 0;
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int r = 0; r < n_eq_; ++r) {
+        const bool lead = eq_arm_[static_cast<std::size_t>(r)] == static_cast<int>(Arm::kLeft);
+        if (lead != (pass == 0)) continue;
+        problem_.A.row(k) = A_rows_.row(r);
+        problem_.b(k) = b_rows_(r);
+        ++k;
+      }
+      if (pass == 0) problem_.eq_lead_rows = k;
+    }
+    problem_.eq_lead_cols = kJoints;
+  } else {
+    problem_.A = A_rows_.topRows(n_eq_);
+    problem_.b = b_rows_.head(n_eq_);
+  }
   problem_.C = C_rows_.topRows(n_ineq_);
   problem_.d = d_rows_.head(n_ineq_);
   out.n_eq = n_eq_;

@@ -215,7 +215,6 @@ struct ArmReference {
 /// per arm.
 class QpInputBuilder {
  public:
-  static constexpr double kDifferenceStep_s = 1e-5;
   /// False when a state is not finite (the input is then not complete).
   /// @rt_safe
   [[nodiscard]] bool build(const RobotModel& model, const std::array<JointVec, kArms>& q_k,
@@ -237,7 +236,7 @@ class QpInputBuilder {
 
  private:
   std::array<ArmKinematics, kArms> now_{};
-  std::array<ArmKinematics, kArms> ahead_{};
+  std::array<TaskJacobian, kArms> Jdot_{};
   std::array<ArmKinematics, kArms> ref_{};
   std::array<KinematicsStatus, kArms> status_{};
 };

@@ -98,6 +98,15 @@ struct QpProblem {
   Vec f;
   EqMat A;
   EqVec b;
+  /// Optional structure of A: its first `eq_lead_rows` rows are zero in every column from
+  /// `eq_lead_cols` on (the dual-arm problem's leader rows act on the leader's joints only).
+  /// With it the reduction factors those rows over the first columns, then the other rows
+  /// over what they leave free: two small factorisations instead of one of the whole A (the
+  /// same null space and minimiser; another rounding). 0 (the default): no structure. The
+  /// solver checks the zeros and ignores a hint that does not hold; it also ignores it when
+  /// equality multipliers are asked for (QpSettings::equality_multipliers).
+  int eq_lead_rows = 0;
+  int eq_lead_cols = 0;
   IneqMat C;
   IneqVec d;
   Vec lb;
@@ -184,26 +193,36 @@ class QpSolver {
 
   [[nodiscard]] bool validate(const Problem& pr) const noexcept;
   [[nodiscard]] QpStatus reduce_equalities(const Problem& pr) noexcept;
+  /// Householder QR with column pivoting of the n×m matrix in H_ (column-major, columns of
+  /// n): R in H_'s upper triangle, reflectors in V_, β, the column order in perm_. Returns
+  /// the rank; sets qr_n_ and qr_rank_ for apply_q / apply_qt.
+  [[nodiscard]] int householder_qr(int n, int m) noexcept;
+  /// After householder_qr(n, ·) of rank r: the orthonormal null-space basis N = Q_a [0; I]
+  /// (n × (n − r)) and the minimum-norm solution Q₁w, R₁₁ᵀw = (Pᵀrhs)₁, of the factored rows.
+  template <typename Rhs>
+  void null_space_and_solution(int n, int r, const Rhs& rhs, Mat& N, Vec& x) const noexcept;
+  /// Whether the problem's eq_lead_rows / eq_lead_cols hint can be used.
+  [[nodiscard]] bool lead_block_usable(const Problem& pr) const noexcept;
   void build_rows(const Problem& pr) noexcept;
   [[nodiscard]] bool factor_hessian(const Problem& pr) noexcept;
   /// v ← Q_a v = H_0 ⋯ H_{r−1} v.
   template <typename V>
   void apply_q(V&& v) const noexcept {
-    for (int k = rank_ - 1; k >= 0; --k)
+    for (int k = qr_rank_ - 1; k >= 0; --k)
       reflect(k, v);
   }
   /// v ← Q_aᵀ v.
   template <typename V>
   void apply_qt(V&& v) const noexcept {
-    for (int k = 0; k < rank_; ++k)
+    for (int k = 0; k < qr_rank_; ++k)
       reflect(k, v);
   }
   /// v ← H_k v = v − β_k v_k (v_kᵀ v); v is a contiguous vector of n entries.
   template <typename V>
   void reflect(int k, V& v) const noexcept {
-    const double* vk = V_.data() + static_cast<std::ptrdiff_t>(k) * n_ + k;
+    const double* vk = V_.data() + static_cast<std::ptrdiff_t>(k) * qr_n_ + k;
     double* part = v.data() + k;
-    const int len = n_ - k;
+    const int len = qr_n_ - k;
     double dot = 0.0;
     for (int i = 0; i < len; ++i)
       dot += vk[i] * part[i];
@@ -232,8 +251,10 @@ class QpSolver {
   }
 
   QpSettings settings_{};
-  int n_ = 0;    // variables
-  int meq_ = 0;  // equality rows given
+  int n_ = 0;        // variables
+  int qr_n_ = 0;     // column length of the last householder_qr (apply_q, apply_qt)
+  int qr_rank_ = 0;  // its rank (the reflectors apply_q, apply_qt use)
+  int meq_ = 0;      // equality rows given
   int rank_ = 0;
   int p_ = 0;  // reduced variables (n - rank)
   int m_ = 0;  // reduced inequality rows
@@ -247,6 +268,13 @@ class QpSolver {
   std::array<int, kMaxEq> perm_{};
   Mat Z_;
   Vec x0_;
+  // The two-stage reduction (eq_lead_rows): the leader rows' null space and solution, then
+  // the other rows' over [y_lead; x_rest].
+  Mat Z1_;
+  Vec x01_;
+  Mat Z2_;
+  Vec x02_;
+  EqVec b2_;
   Vec Qx0_;
   Mat QZ_;
 
@@ -384,20 +412,16 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::factor_hessian(const Problem& pr) noexce
 }
 
 template <int kMaxN, int kMaxEq, int kMaxIneq>
-QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr) noexcept {
-  rank_ = 0;
-  reduced_ = meq_ > 0;
-  p_ = n_;
-  if (!reduced_) return QpStatus::kOptimal;
+int QpSolver<kMaxN, kMaxEq, kMaxIneq>::householder_qr(int n, int m) noexcept {
   // Rank-revealing QR of Aᵀ by Householder reflections with column pivoting: Aᵀ P = Q_a R_a,
   // Q_a = H_0 ⋯ H_{r−1}, H_k = I − β_k v_k v_kᵀ. The first r columns of Q_a span the row space
   // of A, the remaining ones are the orthonormal null-space basis N of section 6.4.1. It stops
   // once the largest remaining column is below rank_tol·(first pivot): those rows are redundant.
   // (Hand-written: for these sizes Eigen's blocked ColPivHouseholderQR costs several times more.)
-  H_ = pr.A.transpose();
-  const int n = n_;
-  const int kmax = std::min(n_, meq_);
-  V_.resize(n_, kmax);
+  qr_n_ = n;
+  int rank = 0;
+  const int kmax = std::min(n, m);
+  V_.resize(n, kmax);
   // Column j of H_ (and of V_) starts at data() + j·n: raw loops, the columns are short.
   double* const h = H_.data();
   double* const vbase = V_.data();
@@ -409,7 +433,7 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
   // cancelled more than 1e-4 of the last exact value (the pivot choice then stays reliable).
   std::array<double, kMaxEq> norm2{};
   std::array<double, kMaxEq> norm2_exact{};
-  for (int j = 0; j < meq_; ++j) {
+  for (int j = 0; j < m; ++j) {
     perm_[static_cast<std::size_t>(j)] = j;
     const double* c = column(h, j);
     double s2 = 0.0;
@@ -422,7 +446,7 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
   for (int k = 0; k < kmax; ++k) {
     int best = k;
     double best_norm2 = -1.0;
-    for (int j = k; j < meq_; ++j) {
+    for (int j = k; j < m; ++j) {
       if (norm2[static_cast<std::size_t>(j)] > best_norm2) {
         best_norm2 = norm2[static_cast<std::size_t>(j)];
         best = j;
@@ -456,7 +480,7 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
     x[0] = alpha;
     for (int i = 1; i < len; ++i)
       x[i] = 0.0;
-    for (int j = k + 1; j < meq_; ++j) {
+    for (int j = k + 1; j < m; ++j) {
       double* c = column(h, j) + k;
       double dot = 0.0;
       for (int i = 0; i < len; ++i)
@@ -474,24 +498,103 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
         norm2_exact[uj] = t;
       }
     }
-    ++rank_;
+    ++rank;
   }
-  p_ = n_ - rank_;
-  // N = Q_a [0; I]: the reflectors applied to the last p unit vectors (Q_a is never formed).
-  Z_.setZero(n_, p_);
-  for (int j = 0; j < p_; ++j) {
-    Z_(rank_ + j, j) = 1.0;
-    apply_q(Z_.col(j));
+  qr_rank_ = rank;
+  return rank;
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+template <typename Rhs>
+void QpSolver<kMaxN, kMaxEq, kMaxIneq>::null_space_and_solution(int n, int r, const Rhs& rhs,
+                                                                Mat& N, Vec& x) const noexcept {
+  // N = Q_a [0; I]: the reflectors applied to the last n − r unit vectors (Q_a is never
+  // formed).
+  const int p = n - r;
+  N.setZero(n, p);
+  for (int j = 0; j < p; ++j) {
+    N(r + j, j) = 1.0;
+    apply_q(N.col(j));
   }
-  // x0 = A†b: the minimum-norm solution Q₁w with R₁₁ᵀw = (Pᵀb)₁ (forward substitution).
-  x0_.setZero(n_);
-  for (int i = 0; i < rank_; ++i) {
-    double w = pr.b(perm_[static_cast<std::size_t>(i)]);
+  // x = A†rhs: the minimum-norm solution Q₁w with R₁₁ᵀw = (Pᵀrhs)₁ (forward substitution).
+  x.setZero(n);
+  for (int i = 0; i < r; ++i) {
+    double w = rhs(perm_[static_cast<std::size_t>(i)]);
     for (int k = 0; k < i; ++k)
-      w -= H_(k, i) * x0_(k);
-    x0_(i) = w / H_(i, i);
+      w -= H_(k, i) * x(k);
+    x(i) = w / H_(i, i);
   }
-  apply_q(x0_);
+  apply_q(x);
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::lead_block_usable(const Problem& pr) const noexcept {
+  const int m1 = pr.eq_lead_rows;
+  const int n1 = pr.eq_lead_cols;
+  if (settings_.equality_multipliers || m1 <= 0 || m1 > meq_ || n1 <= 0 || n1 >= n_) {
+    return false;
+  }
+  return (pr.A.topRightCorner(m1, n_ - n1).array() == 0.0).all();
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr) noexcept {
+  rank_ = 0;
+  reduced_ = meq_ > 0;
+  p_ = n_;
+  if (!reduced_) return QpStatus::kOptimal;
+  // Rank-revealing QR of Aᵀ (householder_qr): the first r columns of Q_a span the row space of
+  // A, the remaining ones are the orthonormal null-space basis N of section 6.4.1; x0 = A†b.
+  if (!lead_block_usable(pr)) {
+    H_ = pr.A.transpose();
+    rank_ = householder_qr(n_, meq_);
+    p_ = n_ - rank_;
+    null_space_and_solution(n_, rank_, pr.b, Z_, x0_);
+  } else {
+    // Two stages. The leader rows A₁ act on x₁ (the first n₁ variables) only:
+    // x₁ = x₀₁ + N₁y₁. The other rows [A₂₁ A₂₂] then read A₂₁N₁y₁ + A₂₂x₂ = b₂ − A₂₁x₀₁ over
+    // u = [y₁; x₂]: u = u₀ + N₂y. Together x = x₀ + Ny with N = diag(N₁, I) N₂ (orthonormal
+    // as both factors are) and x₀ = [x₀₁; 0] + diag(N₁, I) u₀.
+    const int m1 = pr.eq_lead_rows;
+    const int n1 = pr.eq_lead_cols;
+    const int m2 = meq_ - m1;
+    const int n2 = n_ - n1;
+    H_ = pr.A.topLeftCorner(m1, n1).transpose();
+    const int r1 = householder_qr(n1, m1);
+    const int p1 = n1 - r1;
+    null_space_and_solution(n1, r1, pr.b.head(m1), Z1_, x01_);
+    const int nu = p1 + n2;
+    H_.resize(nu, m2);
+    b2_.resize(m2);
+    for (int i = 0; i < m2; ++i) {
+      const auto a21 = pr.A.row(m1 + i).head(n1);
+      if (p1 > 0) H_.col(i).head(p1).noalias() = (a21 * Z1_).transpose();
+      H_.col(i).tail(n2) = pr.A.row(m1 + i).tail(n2).transpose();
+      b2_(i) = pr.b(m1 + i) - a21.dot(x01_);
+    }
+    int r2 = 0;
+    if (m2 > 0) {
+      r2 = householder_qr(nu, m2);
+    } else {
+      qr_n_ = nu;
+      qr_rank_ = 0;
+    }
+    null_space_and_solution(nu, r2, b2_, Z2_, x02_);
+    rank_ = r1 + r2;
+    p_ = n_ - rank_;
+    Z_.resize(n_, p_);
+    x0_.resize(n_);
+    if (p1 > 0) {
+      Z_.topRows(n1).noalias() = Z1_ * Z2_.topRows(p1);
+      x0_.head(n1) = x01_;
+      x0_.head(n1).noalias() += Z1_ * x02_.head(p1);
+    } else {
+      Z_.topRows(n1).setZero();
+      x0_.head(n1) = x01_;
+    }
+    Z_.bottomRows(n2) = Z2_.bottomRows(n2);
+    x0_.tail(n2) = x02_.tail(n2);
+  }
   // Redundant rows must agree with the independent ones.
   double worst = 0.0;
   for (int i = 0; i < meq_; ++i) {

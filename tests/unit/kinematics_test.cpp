@@ -296,6 +296,79 @@ TEST_F(Kinematics, GivenRandomConfigsWhenDifferencedThenRelativeJacobianMatches)
   }
 }
 
+/// Joint velocities of a few rad/s, as the arms run.
+JointVec random_qdot(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  JointVec qd;
+  for (int i = 0; i < kJoints; ++i)
+    qd(i) = u(rng);
+  return qd;
+}
+
+TEST_F(Kinematics, GivenRandomStatesWhenDifferencedAlongQdotThenTaskJacobianRateMatches) {
+  // J̇ = d/dt J_task(q + t q̇) at t = 0, by central differences in t (step kH / |q̇|-ish).
+  int checked = 0;
+  for (const Arm which : {Arm::kLeft, Arm::kRight}) {
+    const ArmModel& arm = model_.arm(which);
+    for (int n = 0; n < kConfigsPerArm; ++n) {
+      const std::uint32_t seed =
+          kBaseSeed + 180000u + static_cast<std::uint32_t>(n) + (which == Arm::kRight ? 1000u : 0u);
+      SCOPED_TRACE("seed " + std::to_string(seed));
+      std::mt19937 rng(seed);
+      const JointVec q = random_q(arm, rng);
+      const JointVec qd = random_qdot(rng);
+      ArmKinematics k;
+      ASSERT_EQ(compute_arm_kinematics(arm, q, qd, k), KinematicsStatus::kOk);
+      TaskJacobian Jdot;
+      task_jacobian_rate(arm, k, qd, Jdot);
+      const TaskJacobian J_p = fk(arm, q + kH * qd).J_task;
+      const TaskJacobian J_m = fk(arm, q - kH * qd).J_task;
+      const TaskJacobian Jdot_fd = (J_p - J_m) / (2 * kH);
+      for (int r = 0; r < kTaskDim; ++r) {
+        for (int c = 0; c < kJoints; ++c) {
+          // The swivel row's second derivatives are larger: a relative bound on it.
+          const double tol = r == 6 ? 1e-6 * std::max(1.0, std::abs(Jdot_fd(r, c))) : 1e-6;
+          EXPECT_NEAR(Jdot(r, c), Jdot_fd(r, c), tol) << "row " << r << " col " << c;
+        }
+      }
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 2 * kConfigsPerArm);
+}
+
+TEST_F(Kinematics, GivenRandomStatesWhenDifferencedAlongQdotThenRelativeRateMatches) {
+  for (int n = 0; n < kConfigsPerArm; ++n) {
+    const std::uint32_t seed = kBaseSeed + 190000u + static_cast<std::uint32_t>(n);
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    std::mt19937 rng(seed);
+    const ArmModel& L = model_.arm(Arm::kLeft);
+    const ArmModel& R = model_.arm(Arm::kRight);
+    const JointVec q_L = random_q(L, rng);
+    const JointVec q_R = random_q(R, rng);
+    const JointVec qd_L = random_qdot(rng);
+    const JointVec qd_R = random_qdot(rng);
+    const ArmKinematics k_L = fk(L, q_L, qd_L);
+    const ArmKinematics k_R = fk(R, q_R, qd_R);
+    TaskJacobian Jd_L;
+    TaskJacobian Jd_R;
+    task_jacobian_rate(L, k_L, qd_L, Jd_L);
+    task_jacobian_rate(R, k_R, qd_R, Jd_R);
+    const Eigen::Matrix<double, kTcpDim, 1> rate =
+        relative_jacobian_rate_qdot(k_L, k_R, qd_L, qd_R, Jd_L, Jd_R);
+    Eigen::Matrix<double, 2 * kJoints, 1> qd;
+    qd << qd_L, qd_R;
+    RelativeJacobian J_p;
+    RelativeJacobian J_m;
+    relative_jacobian(fk(L, q_L + kH * qd_L), fk(R, q_R + kH * qd_R), J_p);
+    relative_jacobian(fk(L, q_L - kH * qd_L), fk(R, q_R - kH * qd_R), J_m);
+    const Eigen::Matrix<double, kTcpDim, 1> rate_fd = (J_p - J_m) * qd / (2 * kH);
+    for (int r = 0; r < kTcpDim; ++r)
+      EXPECT_NEAR(rate(r), rate_fd(r), 1e-5) << "row " << r;
+    EXPECT_GT(rate.norm(), 1e-3);  // not trivially zero
+  }
+}
+
 TEST_F(Kinematics, GivenBothArmsWhenComputedThenSameAsOneByOneAndNoHeapUsed) {
   std::mt19937 rng(kBaseSeed + 3u);
   const std::array<JointVec, kArms> q{random_q(model_.arms[0], rng), random_q(model_.arms[1], rng)};

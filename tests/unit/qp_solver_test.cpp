@@ -325,6 +325,71 @@ TEST(QpSolver, DiagonalHessianAndSkippedEqualityMultipliers) {
   EXPECT_GT(with_rows, 500);
 }
 
+TEST(QpSolver, LeadBlockReductionGivesTheSameMinimiser) {
+  // GIVEN seeded random feasible problems whose first equality rows act on the first n1
+  // variables only (the dual-arm problem's leader rows), some with a redundant leader row,
+  // some with a redundant lower row, and some with a wrong hint (a nonzero in the block)
+  std::mt19937_64 rng(20261216);
+  std::uniform_real_distribution<double> uni(0.5, 2.0);
+  QpSettings no_lambda;
+  no_lambda.equality_multipliers = false;
+  Solver whole(no_lambda);
+  Solver split(no_lambda);
+  Result r_whole;
+  Result r_split;
+  Problem pr;
+  int compared = 0;
+  int rank_deficient = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const int n = 2 + static_cast<int>(rng() % 13);
+    const int n1 = 1 + static_cast<int>(rng() % static_cast<std::uint64_t>(n - 1));
+    const int meq = 1 + static_cast<int>(rng() % static_cast<std::uint64_t>(n));
+    const int m1 = std::min(meq, 1 + static_cast<int>(rng() % static_cast<std::uint64_t>(n1)));
+    const int mi = static_cast<int>(rng() % 9);
+    random_problem(rng, n, meq, mi, pr);
+    const Eigen::VectorXd w = Eigen::VectorXd::NullaryExpr(n, [&] { return uni(rng); });
+    pr.Q = w.asDiagonal();
+    // Leader rows through the same feasible point: zero their other columns and fix b.
+    // A feasible point: the middle of the box (random_problem's bounds hold a point of all
+    // rows; this one is made to satisfy the new rows below).
+    const Eigen::VectorXd x_feas = 0.5 * (pr.lb + pr.ub);
+    pr.A.topRightCorner(m1, n - n1).setZero();
+    if (m1 >= 2 && trial % 5 == 0) pr.A.row(m1 - 1) = -3.0 * pr.A.row(0);
+    if (meq - m1 >= 2 && trial % 7 == 0) pr.A.row(meq - 1) = 0.5 * pr.A.row(m1);
+    pr.b = pr.A * x_feas;
+    const bool wrong_hint = trial % 11 == 0 && n1 < n;
+    if (wrong_hint) pr.A(0, n - 1) = 1.0;  // the hint no longer holds: it must be ignored
+    if (wrong_hint) pr.b = pr.A * x_feas;
+    // bounds and C rows around the new feasible point
+    for (int j = 0; j < n; ++j) {
+      pr.lb(j) = std::min(pr.lb(j), x_feas(j) - 0.1);
+      pr.ub(j) = std::max(pr.ub(j), x_feas(j) + 0.1);
+    }
+    if (mi > 0) pr.d = pr.C * x_feas + Eigen::VectorXd::Constant(mi, 0.1);
+    // WHEN solved as one block and with the lead-block hint
+    pr.eq_lead_rows = 0;
+    pr.eq_lead_cols = 0;
+    const QpStatus s_whole = whole.solve(pr, r_whole, false);
+    pr.eq_lead_rows = m1;
+    pr.eq_lead_cols = n1;
+    const QpStatus s_split = split.solve(pr, r_split, false);
+    // THEN the same status, rank and minimiser (to rounding), feasible
+    ASSERT_EQ(s_split, s_whole) << "trial " << trial;
+    ASSERT_EQ(s_whole, QpStatus::kOptimal) << "trial " << trial;
+    EXPECT_EQ(r_split.equality_rank, r_whole.equality_rank) << "trial " << trial;
+    const double scale = std::max(1.0, r_whole.x.cwiseAbs().maxCoeff());
+    EXPECT_LE((r_split.x - r_whole.x).cwiseAbs().maxCoeff(), 1e-9 * scale) << "trial " << trial;
+    EXPECT_LE(max_violation(pr, r_split.x), 1e-9 * scale) << "trial " << trial;
+    if (wrong_hint) {
+      EXPECT_EQ(r_split.x, r_whole.x) << "trial " << trial;
+    }
+    rank_deficient += r_whole.equality_rank < meq ? 1 : 0;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 2000);
+  EXPECT_GT(rank_deficient, 100);
+}
+
 TEST(QpSolver, WarmStartGivesSameAnswerInFewerIterations) {
   // GIVEN a sequence of slowly varying problems, like consecutive 4 ms cycles
   const std::uint64_t seed = 77;
