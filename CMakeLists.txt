@@ -16,6 +16,9 @@ option(TCSS_SANITIZE "address, undefined or thread" "")
 
 add_compile_options(-Wall -Wextra -Werror -Wshadow -Wnon-virtual-dtor
                     -Wcast-align -Woverloaded-virtual)
+# No code reads errno after a math call: sqrt becomes one instruction instead of a call with
+# an errno branch. Results are unchanged (IEEE sqrt is exactly rounded either way).
+add_compile_options(-fno-math-errno)
 if(CMAKE_BUILD_TYPE STREQUAL "Debug")
   # Eigen's malloc guard: Eigen asserts if it allocates while the guard is off (STYLE.md 7).
   add_compile_definitions(EIGEN_RUNTIME_NO_MALLOC)

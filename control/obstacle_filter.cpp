@@ -68,6 +68,12 @@ bool heads_into(const Vec3& spot, const Vec3& dir, const Vec3& core_nearest,
   return dir.dot(away) < 0.0;
 }
 
+/// Around the contact distance, libccd's GJK decides (classify_point): 1 mm, ten times the
+/// band in which its verdict was seen to differ from the exact distance (tens of µm), and far
+/// below the filter's tolerance (centimetres). Outside it the closed-form distance gives the
+/// verdict GJK gives there, for a fraction of the cost.
+constexpr double kGjkShellMetres = 1e-3;
+
 // libccd's GJK: does the probe (support function probe_support) meet the body?
 bool gjk_intersect(const void* probe, ccd_support_fn probe_support, const void* body,
                    ccd_support_fn support) noexcept {
@@ -90,13 +96,20 @@ bool intersects(const SphereShape& probe, const void* body, ccd_support_fn suppo
 PointVerdict classify_point(const Vec3& r_o_m, const std::array<ArmKinematics, kArms>& arms,
                             const WorkCell& cell, double tolerance_m) noexcept {
   const SphereShape probe{r_o_m, tolerance_m > 0.0 ? tolerance_m : 1e-6};
-  // Broad phase: a bounding sphere per body rejects the far ones at the cost of one distance;
-  // libccd's GJK decides for the bodies that pass it.
+  // Broad phase: a bounding sphere per body rejects the far ones at the cost of one distance.
+  // For the bodies that pass it the probe's distance to the body's core (the link's segment,
+  // the box) decides where it is clearly more or clearly less than the contact distance;
+  // libccd's GJK decides in the shell of kGjkShellMetres around contact, where the two could
+  // disagree by rounding.
   for (const ArmKinematics& arm : arms) {
     for (const LinkSegment& l : arm.links) {
       const Vec3 mid = 0.5 * (l.r_start_m + l.r_end_m);
       const double bound = 0.5 * (l.r_end_m - l.r_start_m).norm() + l.radius_m + probe.r;
       if ((r_o_m - mid).squaredNorm() > bound * bound) continue;
+      const double d = (r_o_m - closest_on_segment(r_o_m, l.r_start_m, l.r_end_m)).norm();
+      const double contact = l.radius_m + probe.r;
+      if (d > contact + kGjkShellMetres) continue;
+      if (d < contact - kGjkShellMetres) return PointVerdict::kOwnArm;
       const CapsuleShape cap{l.r_start_m, l.r_end_m, l.radius_m};
       if (intersects(probe, &cap, support_capsule)) return PointVerdict::kOwnArm;
     }
@@ -105,6 +118,11 @@ PointVerdict classify_point(const Vec3& r_o_m, const std::array<ArmKinematics, k
     const FixtureBox& box = cell.boxes[static_cast<std::size_t>(i)];
     const double bound = box.half_extents_m.norm() + probe.r;
     if ((r_o_m - box.T_world_box.translation()).squaredNorm() > bound * bound) continue;
+    const Vec3 local = box.T_world_box.inverse() * r_o_m;
+    const double d = (local - local.cwiseMax(-box.half_extents_m).cwiseMin(box.half_extents_m))
+                         .norm();  // 0 inside the box
+    if (d > probe.r + kGjkShellMetres) continue;
+    if (d < probe.r - kGjkShellMetres) return PointVerdict::kFixture;
     if (intersects(probe, &box, support_box)) return PointVerdict::kFixture;
   }
   return PointVerdict::kUnknownObstacle;

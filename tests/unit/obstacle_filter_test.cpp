@@ -93,6 +93,40 @@ TEST_F(Filter, VerdictAgreesWithExactDistancesOutsideAThinBand) {
   EXPECT_GT(kept, 1000);
 }
 
+TEST_F(Filter, WithinTheShellAroundContactLibccdDecides) {
+  // Points within 1 mm of contact with a link, where classify_point asks libccd's GJK instead
+  // of the closed-form distance. GJK's verdict follows the exact distance except in a band of
+  // tens of µm around contact (its own tolerance; seen: 44 µm): at most 1 % disagree, none
+  // farther than 0.1 mm from contact, and both verdicts occur.
+  std::mt19937 rng(22);
+  std::uniform_real_distribution<double> us(0.1, 0.9), uoff(1e-6, 9e-4), usign(-1.0, 1.0);
+  std::normal_distribution<double> un(0.0, 1.0);
+  int inside = 0;
+  int outside = 0;
+  int disagree = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const auto& l = arms[static_cast<std::size_t>(i % 2)].links[static_cast<std::size_t>(i % 7)];
+    const Vec3 ab = l.r_end_m - l.r_start_m;
+    if (ab.norm() < 1e-3) continue;
+    const Vec3 axis = ab.normalized();
+    Vec3 n(un(rng), un(rng), un(rng));
+    n = (n - n.dot(axis) * axis).normalized();
+    const double sign = usign(rng) < 0.0 ? -1.0 : 1.0;
+    const Vec3 p = l.r_start_m + us(rng) * ab + (l.radius_m + 0.03 + sign * uoff(rng)) * n;
+    const double d = std::min(exact_arm_distance(p), exact_box_distance(cell.boxes[0], p)) - 0.03;
+    if (std::abs(d) > 1e-3) continue;  // another body nearer
+    const bool ex = classify_point(p, arms, cell, 0.03) != PointVerdict::kUnknownObstacle;
+    if (ex != (d <= 0.0)) {
+      ++disagree;
+      EXPECT_LT(std::abs(d), 1e-4) << "seed 22, point " << i << " at " << d << " m from contact";
+    }
+    (ex ? inside : outside)++;
+  }
+  EXPECT_LE(disagree, (inside + outside) / 100);
+  EXPECT_GT(inside, 300);
+  EXPECT_GT(outside, 300);
+}
+
 // A "too close" reading (under the Sharp's 8 cm minimum) is explained by a known body on the
 // first 8 cm of the beam, not by the point at 8 cm: the other arm 5 cm in front of a spot must
 // not become a person 3 cm behind that arm's surface.
