@@ -195,8 +195,9 @@ class QpSolver {
   [[nodiscard]] QpStatus reduce_equalities(const Problem& pr) noexcept;
   /// Householder QR with column pivoting of the n×m matrix in H_ (column-major, columns of
   /// n): R in H_'s upper triangle, reflectors in V_, β, the column order in perm_. Returns
-  /// the rank; sets qr_n_ and qr_rank_ for apply_q / apply_qt.
-  [[nodiscard]] int householder_qr(int n, int m) noexcept;
+  /// the rank; sets qr_n_ and qr_rank_ for apply_q / apply_qt. A column counts as redundant
+  /// below rank_tol·pivot_ref, or below rank_tol·(its own first pivot) when pivot_ref is 0.
+  [[nodiscard]] int householder_qr(int n, int m, double pivot_ref = 0.0) noexcept;
   /// After householder_qr(n, ·) of rank r: the orthonormal null-space basis N = Q_a [0; I]
   /// (n × (n − r)) and the minimum-norm solution Q₁w, R₁₁ᵀw = (Pᵀrhs)₁, of the factored rows.
   template <typename Rhs>
@@ -412,7 +413,7 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::factor_hessian(const Problem& pr) noexce
 }
 
 template <int kMaxN, int kMaxEq, int kMaxIneq>
-int QpSolver<kMaxN, kMaxEq, kMaxIneq>::householder_qr(int n, int m) noexcept {
+int QpSolver<kMaxN, kMaxEq, kMaxIneq>::householder_qr(int n, int m, double pivot_ref) noexcept {
   // Rank-revealing QR of Aᵀ by Householder reflections with column pivoting: Aᵀ P = Q_a R_a,
   // Q_a = H_0 ⋯ H_{r−1}, H_k = I − β_k v_k v_kᵀ. The first r columns of Q_a span the row space
   // of A, the remaining ones are the orthonormal null-space basis N of section 6.4.1. It stops
@@ -465,7 +466,7 @@ int QpSolver<kMaxN, kMaxEq, kMaxIneq>::householder_qr(int n, int m) noexcept {
     for (int i = 0; i < len; ++i)
       s2 += x[i] * x[i];
     const double norm = std::sqrt(s2);
-    if (k == 0) pivot0 = norm;
+    if (k == 0) pivot0 = pivot_ref > 0.0 ? pivot_ref : norm;
     if (!(norm > settings_.rank_tol * pivot0) || norm == 0.0) break;
     // v = x − α e_1 with α = −sign(x_0)‖x‖ (no cancellation), β = 2 / vᵀv with
     // vᵀv = 2(‖x‖² − α x_0).
@@ -555,12 +556,16 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
     // x₁ = x₀₁ + N₁y₁. The other rows [A₂₁ A₂₂] then read A₂₁N₁y₁ + A₂₂x₂ = b₂ − A₂₁x₀₁ over
     // u = [y₁; x₂]: u = u₀ + N₂y. Together x = x₀ + Ny with N = diag(N₁, I) N₂ (orthonormal
     // as both factors are) and x₀ = [x₀₁; 0] + diag(N₁, I) u₀.
+    // Both stages test the rank against the largest row of the whole A, the first pivot of
+    // the one-stage QR: a lower row that depends on the leader rows leaves a column of
+    // rounding size after the first stage and must count as redundant there too.
     const int m1 = pr.eq_lead_rows;
     const int n1 = pr.eq_lead_cols;
     const int m2 = meq_ - m1;
     const int n2 = n_ - n1;
+    const double pivot_ref = std::sqrt(pr.A.rowwise().squaredNorm().maxCoeff());
     H_ = pr.A.topLeftCorner(m1, n1).transpose();
-    const int r1 = householder_qr(n1, m1);
+    const int r1 = householder_qr(n1, m1, pivot_ref);
     const int p1 = n1 - r1;
     null_space_and_solution(n1, r1, pr.b.head(m1), Z1_, x01_);
     const int nu = p1 + n2;
@@ -574,7 +579,7 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::reduce_equalities(const Problem& pr)
     }
     int r2 = 0;
     if (m2 > 0) {
-      r2 = householder_qr(nu, m2);
+      r2 = householder_qr(nu, m2, pivot_ref);
     } else {
       qr_n_ = nu;
       qr_rank_ = 0;

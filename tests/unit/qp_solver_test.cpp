@@ -356,6 +356,9 @@ TEST(QpSolver, LeadBlockReductionGivesTheSameMinimiser) {
     pr.A.topRightCorner(m1, n - n1).setZero();
     if (m1 >= 2 && trial % 5 == 0) pr.A.row(m1 - 1) = -3.0 * pr.A.row(0);
     if (meq - m1 >= 2 && trial % 7 == 0) pr.A.row(meq - 1) = 0.5 * pr.A.row(m1);
+    // A lower row that depends on a leader row (zero beyond n1): after the first stage only
+    // rounding is left of it, and it must be found redundant as in the one-stage QR.
+    if (meq > m1 && trial % 13 == 0) pr.A.row(meq - 1) = 0.7 * pr.A.row(0);
     pr.b = pr.A * x_feas;
     const bool wrong_hint = trial % 11 == 0 && n1 < n;
     if (wrong_hint) pr.A(0, n - 1) = 1.0;  // the hint no longer holds: it must be ignored
