@@ -267,11 +267,9 @@ KinematicsStatus compute_arm_kinematics(
                                          J_points[w], sw_row);
 
   // Task coordinates and Jacobian over v = [vx vy vz wx wy wz sw] (eq. 5.24).
-  if (parts != KinematicsParts::kJacobian) {
-    out.x_task.head<3>() = r_tcp;
-    out.x_task.segment<3>(3) = euler_xyz_from_rotation(R_tcp);
-    out.x_task(6) = sw.sw_rad;
-  }
+  out.x_task.head<3>() = r_tcp;
+  out.x_task.segment<3>(3) = euler_xyz_from_rotation(R_tcp);
+  out.x_task(6) = sw.sw_rad;
   out.J_task.topRows<kTcpDim>() = out.J_tcp;
   out.J_task.row(6) = sw_row;
 

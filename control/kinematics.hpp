@@ -51,17 +51,13 @@ enum class KinematicsParts : std::uint8_t {
   kAll,  ///< everything in ArmKinematics
   /// The TCP and task quantities only (T_world_tcp, x_task, J_task, J_tcp and the swivel
   /// points), bit for bit as kAll computes them; `links` is left unchanged. For poses whose
-  /// link segments nobody reads (a reference pose, a finite-difference step).
+  /// link segments nobody reads (a reference pose).
   kTask,
   /// The link segments' ends and radii, the TCP pose and the swivel points only (what the
   /// known-obstacle filter and a pose check read), bit for bit as kAll; the Jacobians, tip
   /// velocities and task coordinates are left unchanged, and the swivel angle is not checked
   /// (the status is kOk or kNonFiniteInput).
   kGeometry,
-  /// The Jacobians only (J_task, J_tcp), bit for bit as kAll, for a finite-difference step:
-  /// as kTask without the task coordinates x_task (left unchanged; their Euler angles are the
-  /// costly part).
-  kJacobian,
 };
 
 /// Forward kinematics, link segments, tip velocities, all Jacobians of one arm (world frame).

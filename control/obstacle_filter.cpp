@@ -56,6 +56,11 @@ Vec3 closest_on_segment(const Vec3& p, const Vec3& a, const Vec3& b) noexcept {
   return a + s * ab;
 }
 
+// The point of `box` nearest to a point given in the box's frame (`local`), in that frame.
+Vec3 nearest_on_box_local(const FixtureBox& box, const Vec3& local) noexcept {
+  return local.cwiseMax(-box.half_extents_m).cwiseMin(box.half_extents_m);
+}
+
 // Whether a beam from `spot` along `dir` gets nearer a convex body than the spot is: the body is
 // the set of points within `radius` of a core whose point nearest the spot is `core_nearest`.
 // The distance to a convex body is convex along a line, so a beam that starts out not
@@ -119,8 +124,7 @@ PointVerdict classify_point(const Vec3& r_o_m, const std::array<ArmKinematics, k
     const double bound = box.half_extents_m.norm() + probe.r;
     if ((r_o_m - box.T_world_box.translation()).squaredNorm() > bound * bound) continue;
     const Vec3 local = box.T_world_box.inverse() * r_o_m;
-    const double d = (local - local.cwiseMax(-box.half_extents_m).cwiseMin(box.half_extents_m))
-                         .norm();  // 0 inside the box
+    const double d = (local - nearest_on_box_local(box, local)).norm();  // 0 inside the box
     if (d > probe.r + kGjkShellMetres) continue;
     if (d < probe.r - kGjkShellMetres) return PointVerdict::kFixture;
     if (intersects(probe, &box, support_box)) return PointVerdict::kFixture;
@@ -149,8 +153,7 @@ PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m,
   for (int i = 0; i < cell.box_count && i < kMaxFixtures; ++i) {
     const FixtureBox& box = cell.boxes[static_cast<std::size_t>(i)];
     const Vec3 local = box.T_world_box.inverse() * spot_m;
-    const Vec3 nearest =
-        box.T_world_box * local.cwiseMax(-box.half_extents_m).cwiseMin(box.half_extents_m);
+    const Vec3 nearest = box.T_world_box * nearest_on_box_local(box, local);
     if (!heads_into(spot_m, dir, nearest, 0.0)) continue;
     const double bound = box.half_extents_m.norm() + half;
     if ((mid - box.T_world_box.translation()).squaredNorm() > bound * bound) continue;

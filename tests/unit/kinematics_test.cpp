@@ -452,15 +452,6 @@ TEST_F(Kinematics, GivenPartsWhenComputedThenBitForBitTheFullValuesAndLinkFrames
       EXPECT_EQ(task.J_task, full.J_task);
       EXPECT_EQ(task.J_tcp, full.J_tcp);
       EXPECT_EQ(task.links[0].r_start_m, Vec3::Constant(7.0));
-      // AND kJacobian gives the same Jacobians and leaves the task coordinates alone
-      ArmKinematics jac;
-      jac.x_task.setConstant(7.0);
-      jac.links[0].r_start_m.setConstant(7.0);
-      EXPECT_EQ(compute_arm_kinematics(arm, q, qdot, jac, KinematicsParts::kJacobian), st);
-      EXPECT_EQ(jac.J_task, full.J_task);
-      EXPECT_EQ(jac.J_tcp, full.J_tcp);
-      EXPECT_EQ(jac.x_task, TaskVec::Constant(7.0));
-      EXPECT_EQ(jac.links[0].r_start_m, Vec3::Constant(7.0));
       for (int i = 0; i < kLinks; ++i) {
         const auto ui = static_cast<std::size_t>(i);
         EXPECT_EQ(T_pass[ui].matrix(), T_ref[ui].matrix()) << "link " << i;
