@@ -276,6 +276,16 @@ KinematicsStatus compute_arm_kinematics(
   return sw.degenerate ? KinematicsStatus::kSwivelDegenerate : KinematicsStatus::kOk;
 }
 
+void copy_task_part(const ArmKinematics& from, ArmKinematics& to) noexcept {
+  to.T_world_tcp = from.T_world_tcp;
+  to.x_task = from.x_task;
+  to.J_task = from.J_task;
+  to.J_tcp = from.J_tcp;
+  to.r_shoulder_m = from.r_shoulder_m;
+  to.r_elbow_m = from.r_elbow_m;
+  to.r_wrist_m = from.r_wrist_m;
+}
+
 KinematicsStatus compute_link_frames(const ArmModel& arm, const JointVec& q_rad,
                                      std::array<Eigen::Isometry3d, kLinks>& T_world_link) noexcept {
   if (!q_rad.allFinite()) return KinematicsStatus::kNonFiniteInput;

@@ -60,6 +60,10 @@ enum class KinematicsParts : std::uint8_t {
   kGeometry,
 };
 
+/// @rt_safe Copies what KinematicsParts::kTask fills (T_world_tcp, x_task, J_task, J_tcp, the
+/// swivel points) from `from` to `to`; the rest of `to` is left unchanged, as kTask leaves it.
+void copy_task_part(const ArmKinematics& from, ArmKinematics& to) noexcept;
+
 /// Forward kinematics, link segments, tip velocities, all Jacobians of one arm (world frame).
 /// On kNonFiniteInput `out` is left unchanged. `T_world_link`, when given, also receives the
 /// link frames of compute_link_frames (the same values, from the same pass).

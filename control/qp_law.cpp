@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "control/nullspace_law.hpp"
 
@@ -34,6 +35,12 @@ bool arm_input_finite(const QpArmInput& a) noexcept {
          a.qd_ic.allFinite();
 }
 
+/// Bit-for-bit equality (0.0 and -0.0 differ, a NaN equals itself): the kinematics of two
+/// states that compare equal so are the same numbers.
+bool same_bits(const JointVec& a, const JointVec& b) noexcept {
+  return std::memcmp(a.data(), b.data(), sizeof(double) * kJoints) == 0;
+}
+
 }  // namespace
 
 ArmJointLimits kinematic_limits(const ArmModel& arm) noexcept {
@@ -51,10 +58,18 @@ ArmJointLimits kinematic_limits(const ArmModel& arm) noexcept {
   return out;
 }
 
+void compute_reference_kinematics(const ArmModel& arm, const JointVec& q, const JointVec& qd,
+                                  ReferenceKinematics& out) noexcept {
+  out.q = q;
+  out.qd = qd;
+  out.status = compute_arm_kinematics(arm, q, qd, out.kin, KinematicsParts::kTask);
+  out.valid = out.status != KinematicsStatus::kNonFiniteInput;
+}
+
 bool QpInputBuilder::build(const RobotModel& model, const std::array<JointVec, kArms>& q_k,
                            const std::array<JointVec, kArms>& qd_k,
-                           const std::array<ArmReference, kArms>& ref, bool dual,
-                           QpLawInput& in) noexcept {
+                           const std::array<ArmReference, kArms>& ref, bool dual, QpLawInput& in,
+                           const std::array<const ReferenceKinematics*, kArms>* ahead) noexcept {
   for (int a = 0; a < kArms; ++a) {
     const auto ai = static_cast<std::size_t>(a);
     const ArmModel& arm = model.arms[ai];
@@ -62,9 +77,17 @@ bool QpInputBuilder::build(const RobotModel& model, const std::array<JointVec, k
     if (status_[ai] == KinematicsStatus::kNonFiniteInput) return false;
     // J̇ along q̇_k in closed form; the reference needs the task quantities (x_ref, R_ref).
     task_jacobian_rate(arm, now_[ai], qd_k[ai], Jdot_[ai]);
-    if (compute_arm_kinematics(arm, ref[ai].q_ic, ref[ai].qd_ic, ref_[ai],
-                               KinematicsParts::kTask) == KinematicsStatus::kNonFiniteInput ||
-        !ref[ai].qdd_ic.allFinite()) {
+    const ReferenceKinematics* pre = ahead != nullptr ? (*ahead)[ai] : nullptr;
+    KinematicsStatus ref_status;
+    if (pre != nullptr && pre->valid && same_bits(pre->q, ref[ai].q_ic) &&
+        same_bits(pre->qd, ref[ai].qd_ic)) {
+      copy_task_part(pre->kin, ref_[ai]);
+      ref_status = pre->status;
+    } else {
+      ref_status = compute_arm_kinematics(arm, ref[ai].q_ic, ref[ai].qd_ic, ref_[ai],
+                                          KinematicsParts::kTask);
+    }
+    if (ref_status == KinematicsStatus::kNonFiniteInput || !ref[ai].qdd_ic.allFinite()) {
       return false;
     }
     QpArmInput& x = in.arm[ai];

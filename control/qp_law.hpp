@@ -207,20 +207,38 @@ struct ArmReference {
   JointVec qdd_ic = JointVec::Zero();  ///< e.g. the difference of the last two qd_ic
 };
 
-/// Fills the kinematic parts of a QpLawInput from joint states: x_k and J at q_k, J̇q̇ by a
-/// forward difference of the kinematics along q̇_k (J̇ ≈ (J(q_k + h q̇_k) − J(q_k))/h, h = 1e-5 s),
-/// x_ref = x_task(q_ic), xd_ref = J(q_ic) q̇_ic, xdd_ref = J(q_ic) q̈_ic + J̇ q̇_ic (J̇ taken at
-/// q_k), and for the dual-arm skill T_rel, J_rel (6.7) and J̇_rel q̇. Leaves cs, rs, the return
-/// trajectories, the evasive velocities and T_rel_ref to the caller. Three forward kinematics
-/// per arm.
+/// The task part (KinematicsParts::kTask) of the kinematics at one arm's reference state,
+/// computed ahead of the tick that uses it: a lockstep replay computes it for the controller's
+/// newest set points on its reading thread (docs/replay.md). QpInputBuilder::build() takes it
+/// only when q and q̇ are bit for bit the reference it is given, and computes the kinematics
+/// itself otherwise; either way the tick's inputs are the same.
+struct ReferenceKinematics {
+  bool valid = false;
+  JointVec q = JointVec::Zero();
+  JointVec qd = JointVec::Zero();
+  KinematicsStatus status = KinematicsStatus::kOk;
+  ArmKinematics kin{};
+};
+
+/// @rt_safe Fills `out` for the state (q, q̇) of `arm` (valid unless the state is not finite).
+void compute_reference_kinematics(const ArmModel& arm, const JointVec& q, const JointVec& qd,
+                                  ReferenceKinematics& out) noexcept;
+
+/// Fills the kinematic parts of a QpLawInput from joint states: x_k and J at q_k, J̇q̇ in closed
+/// form at q_k (task_jacobian_rate), x_ref = x_task(q_ic), xd_ref = J(q_ic) q̇_ic,
+/// xdd_ref = J(q_ic) q̈_ic + J̇ q̇_ic (J̇ taken at q_k), and for the dual-arm skill T_rel, J_rel
+/// (6.7) and J̇_rel q̇. Leaves cs, rs, the return trajectories, the evasive velocities and
+/// T_rel_ref to the caller. Two forward kinematics per arm (the one at the reference may come
+/// from a ReferenceKinematics computed ahead).
 class QpInputBuilder {
  public:
   /// False when a state is not finite (the input is then not complete).
   /// @rt_safe
-  [[nodiscard]] bool build(const RobotModel& model, const std::array<JointVec, kArms>& q_k,
-                           const std::array<JointVec, kArms>& qd_k,
-                           const std::array<ArmReference, kArms>& ref, bool dual,
-                           QpLawInput& in) noexcept;
+  [[nodiscard]] bool build(
+      const RobotModel& model, const std::array<JointVec, kArms>& q_k,
+      const std::array<JointVec, kArms>& qd_k, const std::array<ArmReference, kArms>& ref,
+      bool dual, QpLawInput& in,
+      const std::array<const ReferenceKinematics*, kArms>* ahead = nullptr) noexcept;
   [[nodiscard]] const ArmKinematics& now(int arm) const noexcept {
     return now_[static_cast<std::size_t>(arm)];
   }

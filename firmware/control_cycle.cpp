@@ -6,14 +6,11 @@ namespace tcss::firmware {
 
 using drivers::CodecStatus;
 using drivers::JointSample;
-namespace ir = drivers::ir_board;
 
 namespace {
 constexpr int kSensor = static_cast<int>(drivers::BusId::kSensor);
 constexpr int kController = static_cast<int>(drivers::BusId::kController);
 constexpr int kAxes = static_cast<int>(drivers::BusId::kAxes);
-// Frames drained per bus per tick: bounded work even under a flood (the rest waits).
-constexpr int kMaxFramesPerTick = 256;
 }  // namespace
 
 ControlCycle::ControlCycle(const CycleConfig& cfg, std::array<RxRing*, kBuses> rx,
@@ -32,12 +29,15 @@ void ControlCycle::count_rx_drop_from_rx(int bus, std::uint64_t n) noexcept {
 
 void ControlCycle::dispatch(int bus, const hal::CanFrame& f) noexcept {
   BusCounters& c = record_.bus[bus];
+  if (bus == kSensor && sensing_) {
+    sensing_->take_frame(f, c);
+    return;
+  }
   ++c.rx;
   if (f.is_error()) return;  // counted by the transport; the supervisor sees bus_error
   bool handled = false;
   if (bus == kController) handled = controller_.on_frame(f);
   if (bus == kAxes) handled = axes_.on_frame(f);
-  if (bus == kSensor && sensing_) handled = sensing_->on_frame(f);
   if (!handled) ++c.unknown_id;
 }
 
@@ -45,13 +45,7 @@ void ControlCycle::drain_inputs(std::int64_t t_due_ns) noexcept {
   for (int bus = 0; bus < kBuses; ++bus) {
     RxRing* ring = rx_[bus];
     if (ring == nullptr) continue;
-    for (int n = 0; n < kMaxFramesPerTick; ++n) {
-      const hal::CanFrame* f = ring->front();
-      // A frame stamped after this tick's logical time belongs to a later tick.
-      if (f == nullptr || f->t_rx_ns > t_due_ns) break;
-      dispatch(bus, *f);
-      ring->pop();
-    }
+    drain_ring(*ring, t_due_ns, [this, bus](const hal::CanFrame& f) { dispatch(bus, f); });
   }
 }
 
@@ -94,22 +88,32 @@ void ControlCycle::send_answers() noexcept {
 
 const ObstacleSet& ControlCycle::obstacles() const noexcept {
   static const ObstacleSet kNone{};
+  if (sensing_ && ahead_ != nullptr && ahead_->sensed) return ahead_->obstacles;
   return sensing_ ? sensing_->obstacles() : kNone;
 }
 
 void ControlCycle::sense(std::int64_t t_due_ns, const hal::Clock& clock) noexcept {
   if (!sensing_) return;
+  BusCounters& c = record_.bus[kSensor];
+  if (ahead_ != nullptr && ahead_->sensed) {
+    // The sensing phase ran ahead on the same frames (TickAhead); its counters stand for the
+    // cycle's own.
+    const BusCounters& a = ahead_->sensor_bus;
+    c.rx = a.rx;
+    c.unknown_id = a.unknown_id;
+    c.crc_errors = a.crc_errors;
+    c.counter_errors = a.counter_errors;
+    c.invalid = a.invalid;
+    return;
+  }
   sensing_->run(t_due_ns, axes_.feedback());
   sensing_->stamp_publish(clock.now_ns());
-  const ir::IrBoardsRx& b = sensing_->boards();
-  BusCounters& c = record_.bus[kSensor];
-  c.crc_errors = c.counter_errors = c.invalid = 0;
-  for (int i = 0; i < ir::kMaxBoards; ++i) {
-    const ir::BoardCounters& bc = b.counters(i);
-    c.crc_errors += bc.crc_errors;
-    c.counter_errors += bc.counter_errors;
-    c.invalid += bc.bad_length + bc.out_of_range + bc.unknown_spot;
-  }
+  sensing_->board_errors(c);
+}
+
+drivers::LinkState ControlCycle::sensor_arm_state(int arm) const noexcept {
+  if (ahead_ != nullptr && ahead_->sensed) return ahead_->arm_state[static_cast<std::size_t>(arm)];
+  return sensing_->arm_state(arm);
 }
 
 bool ControlCycle::send(int arm, const JointSample& s) noexcept {
@@ -166,7 +170,7 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
     in.controller[arm] = sp.state(arm);
     in.axes[arm] = axes_.feedback().state(arm);
     in.have_setpoint[arm] = sp.has_latest(arm);
-    if (sensing_) in.sensors[arm] = sensing_->arm_state(arm);
+    if (sensing_) in.sensors[arm] = sensor_arm_state(arm);
     if (control_) in.protocol_fault[arm] = control_->protocol().faults(arm) != 0;
   }
   supervisor_.set_tick(tick.index);
@@ -179,9 +183,12 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
     for (int arm = 0; arm < 2; ++arm) {
       if (have_ref[arm]) ref[arm] = sp.latest(arm);
     }
+    const std::array<const control::ReferenceKinematics*, 2> pre{
+        ahead_ != nullptr ? &ahead_->reference[0] : nullptr,
+        ahead_ != nullptr ? &ahead_->reference[1] : nullptr};
     control_->step(tick.t_due_ns, static_cast<double>(cfg_.period_ns) * 1e-9, controller_,
-                   sensing_ ? &sensing_->obstacles() : nullptr, sv, have_ref, ref, have_sent_,
-                   last_sent_);
+                   sensing_ ? &obstacles() : nullptr, sv, have_ref, ref, have_sent_, last_sent_,
+                   ahead_ != nullptr ? &pre : nullptr);
     send_answers();
   } else {
     controller_.protocol().clear_tick();
@@ -226,6 +233,9 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
     record_.bus[bus].dropped =
         rx_drops_[bus].load(std::memory_order_relaxed) + (bus == kAxes ? tx_dropped_ : 0);
   }
+  if (sensing_ && ahead_ != nullptr && ahead_->sensed) {
+    record_.bus[kSensor].dropped += ahead_->sensor_bus.dropped;
+  }
   for (int arm = 0; arm < 2; ++arm) {
     record_.reaction[arm] = sv.reaction[arm];
     record_.controller_state[arm] = static_cast<std::uint8_t>(sp.state(arm));
@@ -235,7 +245,11 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
   last_sv_ = sv;
   if (control_) record_.control = control_->record();
   if (sensing_) {
-    sensing_->fill_record(record_.sensing);
+    if (ahead_ != nullptr && ahead_->sensed) {
+      record_.sensing = ahead_->record;
+    } else {
+      sensing_->fill_record(record_.sensing);
+    }
     record_.sensing.force_max_danger = sv.force_max_danger;
   }
   const std::int64_t t_end = clock.now_ns();

@@ -48,8 +48,39 @@ struct CycleConfig {
   bool phase_cpu_time = false;
 };
 
+/// What a lockstep replay computes for a tick ahead of it, on its reading thread, from the
+/// same frames (docs/replay.md): the sensing phase's outcome as the rest of the tick reads it,
+/// and the kinematics at the controller's newest set points. The cycle then takes these
+/// instead of running its own sensing phase, and the sensor bus's frames go to that sensing
+/// phase instead of the cycle's ring; the reference kinematics are used only where they match
+/// the tick's references bit for bit (control::ReferenceKinematics).
+struct TickAhead {
+  bool sensed = false;  ///< the sensing phase of this tick ran ahead
+  ObstacleSet obstacles{};
+  std::array<drivers::LinkState, 2> arm_state{};
+  SensingRecord record{};  ///< as SensorPath::fill_record() (force_max_danger not set)
+  /// The sensor bus's cumulative rx, unknown_id, crc_errors, counter_errors, invalid and the
+  /// frames its ring dropped.
+  BusCounters sensor_bus{};
+  std::array<control::ReferenceKinematics, 2> reference{};
+};
+
 class ControlCycle {
  public:
+  /// Frames drained per bus per tick: bounded work even under a flood (the rest waits).
+  static constexpr int kMaxFramesPerTick = 256;
+  /// @rt_safe The inputs phase on one ring: hands `take` the frames stamped up to t_due_ns,
+  /// oldest first, at most kMaxFramesPerTick (a frame stamped later belongs to a later tick).
+  template <class Take>
+  static void drain_ring(RxRing& ring, std::int64_t t_due_ns, Take&& take) noexcept {
+    for (int n = 0; n < kMaxFramesPerTick; ++n) {
+      const hal::CanFrame* f = ring.front();
+      if (f == nullptr || f->t_rx_ns > t_due_ns) break;
+      take(*f);
+      ring.pop();
+    }
+  }
+
   /// `rx` holds one ring per bus (sensor, controller, axes); `axes_bus` is where set points go.
   ControlCycle(const CycleConfig& cfg, std::array<RxRing*, kBuses> rx, hal::CanBus& axes_bus,
                TelemetryRing& telemetry, FrameTap* tap) noexcept;
@@ -75,6 +106,9 @@ class ControlCycle {
   void attach_sensing(const SensingConfig& cfg);
   /// The tick's obstacle set, for the control stage (empty when sensing is not attached).
   [[nodiscard]] const ObstacleSet& obstacles() const noexcept;
+  /// @rt_safe What was computed ahead for the next run_tick() (null: nothing, the cycle runs
+  /// every phase itself). Set before each tick; `a` must live until run_tick() returns.
+  void set_ahead(const TickAhead* a) noexcept { ahead_ = a; }
   /// The sensing phase (nullptr when not attached); the non-const one is for the camera
   /// driver's push_skeleton_from_non_rt().
   [[nodiscard]] const SensorPath* sensing() const noexcept { return sensing_.get(); }
@@ -99,6 +133,7 @@ class ControlCycle {
   void dispatch(int bus, const hal::CanFrame& f) noexcept;
   bool send(int arm, const drivers::JointSample& s) noexcept;
   void sense(std::int64_t t_due_ns, const hal::Clock& clock) noexcept;
+  [[nodiscard]] drivers::LinkState sensor_arm_state(int arm) const noexcept;
   void send_answers() noexcept;
 
   CycleConfig cfg_;
@@ -120,6 +155,7 @@ class ControlCycle {
   SupervisorOutput last_sv_{};
   std::unique_ptr<ControlStage> control_;  ///< set at init by attach_control()
   hal::CanBus* controller_tx_ = nullptr;
+  const TickAhead* ahead_ = nullptr;
 };
 
 }  // namespace tcss::firmware

@@ -53,20 +53,6 @@ bool hand_back_step(const control::ArmJointLimits& lim, const JointVec& q_k, con
   return false;
 }
 
-JointVec q_of(const JointSample& s) noexcept {
-  JointVec q;
-  for (int j = 0; j < kJoints; ++j)
-    q(j) = s.q_rad(j);
-  return q;
-}
-
-JointVec qd_of(const JointSample& s) noexcept {
-  JointVec qd;
-  for (int j = 0; j < kJoints; ++j)
-    qd(j) = s.qdot_rad_s(j);
-  return qd;
-}
-
 std::int32_t to_lsb(double v, double lsb) noexcept {
   const double r = std::round(v / lsb);
   constexpr double kMax = static_cast<double>(std::numeric_limits<std::int32_t>::max());
@@ -136,11 +122,26 @@ ControlStage::ControlStage(const control::RobotModel& model, const ControlStageC
   }
 }
 
+JointVec ControlStage::q_of(const JointSample& s) noexcept {
+  JointVec q;
+  for (int j = 0; j < kJoints; ++j)
+    q(j) = s.q_rad(j);
+  return q;
+}
+
+JointVec ControlStage::qd_of(const JointSample& s) noexcept {
+  JointVec qd;
+  for (int j = 0; j < kJoints; ++j)
+    qd(j) = s.qdot_rad_s(j);
+  return qd;
+}
+
 void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::ControllerLink& link,
                         const ObstacleSet* obstacles, const SupervisorOutput& sv,
                         const std::array<bool, 2>& have_ref, const std::array<JointSample, 2>& ref,
                         const std::array<bool, 2>& have_sent,
-                        const std::array<JointSample, 2>& last_sent) noexcept {
+                        const std::array<JointSample, 2>& last_sent,
+                        const std::array<const control::ReferenceKinematics*, 2>* ahead) noexcept {
   // The arm's state k: the law's own last set point while it modifies, else what was sent last
   // (the controller's set point, forwarded).
   std::array<control::ArmReference, 2> qref{};
@@ -158,7 +159,7 @@ void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::Con
   // A dual-arm skill (both arms' skills declare a relType, section 6.4): the QP holds the
   // relative pose of the TCPs it finds when the skill begins (eqs. 6.7–6.8).
   const bool dual = cfg_.law == LawKind::kQp && server_.dual_arm(0) && server_.dual_arm(1);
-  const bool kin_ok = builder_.build(model_, q_k_, qd_k_, qref, dual, qp_in_);
+  const bool kin_ok = builder_.build(model_, q_k_, qd_k_, qref, dual, qp_in_, ahead);
   if (dual && !was_dual_) qp_in_.rel.T_rel_ref = qp_in_.rel.T_rel;
   was_dual_ = dual;
 

@@ -69,12 +69,19 @@ class ControlStage {
 
   /// @rt_safe One tick: `ref` holds the controller's newest set point of each arm (valid where
   /// have_ref), `last_sent` what the cycle sent last (valid where have_sent), `obstacles` the
-  /// tick's obstacle set (may be null: no sensing), `sv` the supervisor's output.
+  /// tick's obstacle set (may be null: no sensing), `sv` the supervisor's output. `ahead` (may
+  /// be null) holds kinematics at the references computed ahead of the tick
+  /// (control::ReferenceKinematics: used only where they match the reference bit for bit).
   void step(std::int64_t t_ns, double dt_s, drivers::controller::ControllerLink& link,
             const ObstacleSet* obstacles, const SupervisorOutput& sv,
             const std::array<bool, 2>& have_ref, const std::array<drivers::JointSample, 2>& ref,
             const std::array<bool, 2>& have_sent,
-            const std::array<drivers::JointSample, 2>& last_sent) noexcept;
+            const std::array<drivers::JointSample, 2>& last_sent,
+            const std::array<const control::ReferenceKinematics*, 2>* ahead = nullptr) noexcept;
+
+  /// @rt_safe The law's joint vectors of a set point (what step() takes as the reference).
+  [[nodiscard]] static control::JointVec q_of(const drivers::JointSample& s) noexcept;
+  [[nodiscard]] static control::JointVec qd_of(const drivers::JointSample& s) noexcept;
 
   /// True while `arm` is being handed back: the law has stopped, and its set point is brought
   /// to the controller's reference in joint space before set points pass through again.

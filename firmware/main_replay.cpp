@@ -48,6 +48,10 @@ firmware options (lockstep; default: the pass-through firmware, as --no-sensors)
   --law L             the control stage's reaction to danger: qp (default), nullspace,
                       off (set points forwarded, the scenario baseline) or stop_only
   --no-control        sensing only, no control stage (set points pass through)
+  --no-ahead          run the sensing phase and the kinematics at the controller's set
+                      points on the replay's own thread, as the firmware does, instead of
+                      a few ticks ahead on the log's reading thread (the same outputs;
+                      slower)
 realtime options:
   --transport T       socketcan | sim | auto (default auto: socketcan when the controller
                       interface exists, else sim)
@@ -153,6 +157,8 @@ int main(int argc, char** argv) {
       opt.max_diffs = static_cast<std::size_t>(n);
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--no-ahead") {
+      opt.ahead = false;
     } else if (a == "--robot") {
       robot_path = value();
     } else if (a == "--cell") {

@@ -401,17 +401,141 @@ class LogSource {
   std::string error_;
 };
 
+std::int64_t floor_div(std::int64_t a, std::int64_t b) {
+  std::int64_t q = a / b;
+  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
+  return q;
+}
+
+/// Due time of tick 0 for a log whose first frame is stamped t_first (ReplayPhase; `t_grid` a
+/// due time of the recording's grid, or -1), and the grid's name. False when the phase asks for
+/// the recording's grid and there is none.
+bool tick_zero(const ReplayOptions& opt, std::int64_t t_grid, std::int64_t t_first,
+               std::int64_t& t0, std::string& grid) {
+  const std::int64_t period = opt.cycle.period_ns;
+  t0 = t_first;
+  grid = "first-frame";
+  if (opt.phase == ReplayPhase::kOffset) {
+    t0 += opt.phase_offset_ns;
+    grid = "offset";
+  }
+  if (opt.phase == ReplayPhase::kOutputs || opt.phase == ReplayPhase::kAuto) {
+    if (t_grid >= 0) {
+      // The recording's grid; tick 0 is its first point at or after the first frame.
+      t0 = t_grid - floor_div(t_grid - t_first, period) * period;
+      grid = "outputs";
+    } else if (opt.phase == ReplayPhase::kOutputs) {
+      return false;
+    }
+  }
+  return true;
+}
+
+constexpr int kSensorBus = static_cast<int>(drivers::BusId::kSensor);
+constexpr int kControllerBus = static_cast<int>(drivers::BusId::kController);
+constexpr int kAxesBus = static_cast<int>(drivers::BusId::kAxes);
+
+/// The part of a lockstep tick that depends on the log alone, computed ahead of the replay on
+/// its reading thread (TickAhead, firmware/control_cycle.hpp):
+///  - the sensing phase: the firmware's own SensorPath, with an AxesLink of its own for the
+///    measured pose, fed the sensor and axes buses' input frames through rings of the cycle's
+///    size, drained as the cycle drains them (ControlCycle::drain_ring), so it sees the same
+///    frames in the same ticks and computes the same obstacle set;
+///  - the task kinematics at the controller's newest set point of each arm (a set-point stream
+///    of its own); the control stage takes them only where they are bit for bit its reference.
+class AheadStage {
+ public:
+  explicit AheadStage(const ReplayOptions& opt)
+      : sensing_(opt.sensing),
+        axes_(opt.cycle.axes_timeouts),
+        setpoints_(opt.cycle.controller_timeouts),
+        model_(opt.sensing.robot),
+        reference_(opt.control_enabled) {}
+
+  /// A record of the tick being read.
+  void take(const Rec& r) {
+    if (r.role != FrameRole::kInput) return;
+    if (r.bus == kSensorBus) {
+      if (!sensor_ring_.try_push(r.frame)) ++sensor_bus_.dropped;
+    } else if (r.bus == kAxesBus) {
+      // The cycle's own axes ring drops (and counts) the same frames.
+      (void)axes_ring_.try_push(r.frame);
+    } else if (r.bus == kControllerBus && reference_ && !r.frame.is_error()) {
+      (void)setpoints_.on_frame(r.frame);
+    }
+  }
+
+  /// The tick due at `due` has all its records: its inputs, links and sensing phases.
+  void finish(std::int64_t due, TickAhead& out) {
+    ControlCycle::drain_ring(
+        sensor_ring_, due, [this](const hal::CanFrame& f) { sensing_.take_frame(f, sensor_bus_); });
+    ControlCycle::drain_ring(axes_ring_, due, [this](const hal::CanFrame& f) {
+      if (!f.is_error()) (void)axes_.on_frame(f);
+    });
+    axes_.update(due);
+    sensing_.run(due, axes_.feedback());
+    sensing_.stamp_publish(due);  // the lockstep clock reads the due time throughout a tick
+    sensing_.board_errors(sensor_bus_);
+    out.sensed = true;
+    out.obstacles = sensing_.obstacles();
+    for (int a = 0; a < 2; ++a)
+      out.arm_state[static_cast<std::size_t>(a)] = sensing_.arm_state(a);
+    sensing_.fill_record(out.record);
+    out.sensor_bus = sensor_bus_;
+    axes_.feedback().clear_tick();
+    const drivers::JointStreamRx& sp = setpoints_.setpoints();
+    for (int a = 0; a < 2; ++a) {
+      control::ReferenceKinematics& rk = out.reference[static_cast<std::size_t>(a)];
+      rk.valid = false;
+      if (reference_ && sp.has_latest(a)) {
+        control::compute_reference_kinematics(model_.arms[static_cast<std::size_t>(a)],
+                                              ControlStage::q_of(sp.latest(a)),
+                                              ControlStage::qd_of(sp.latest(a)), rk);
+      }
+    }
+    setpoints_.setpoints().clear_tick();
+    setpoints_.protocol().clear_tick();
+  }
+
+ private:
+  SensorPath sensing_;
+  drivers::axes::AxesLink axes_;
+  drivers::controller::ControllerLink setpoints_;
+  control::RobotModel model_;
+  bool reference_;
+  RxRing sensor_ring_;
+  RxRing axes_ring_;
+  BusCounters sensor_bus_{};
+};
+
 /// LogSource on a second thread, a block of records ahead of the lockstep replay (the parsing
 /// of the log's text is then off the replay's thread): the same records in the same order,
 /// the same rejections and counters. A failure shows (failed(), error()) once every record
 /// before it has been taken, as with LogSource. The reader and the report's read counters
 /// belong to the reading thread until next() has returned false (or the object is gone).
+///
+/// With an AheadStage the thread also assigns the records to ticks as the replay does (the
+/// same tick grid, the same rule: a record belongs to the first tick due at or after its
+/// time) and computes each tick's TickAhead into a ring of kAheadSlots, which the replay takes
+/// with ahead_for() and gives back with release(). The TickAhead of a tick is in the ring
+/// before the first record after that tick is handed over, and the thread hands over the
+/// records it holds before it waits for room in the ring, so neither side waits for the other
+/// in a circle.
 class PrefetchSource {
  public:
   static constexpr std::size_t kBlock = 2048;
+  /// More ticks than a block of records spans (about 200 at the default scenario's 10 frames
+  /// per tick), so a block fills before the ring does: a full ring hands over part-filled
+  /// blocks, and the two threads then take turns instead of running side by side.
+  static constexpr std::uint64_t kAheadSlots = 512;
 
-  PrefetchSource(hal::CandumpReader& reader, const ReplayOptions& opt, ReplayReport& rep)
-      : src_(reader, opt, rep) {
+  PrefetchSource(hal::CandumpReader& reader, const ReplayOptions& opt, ReplayReport& rep,
+                 std::int64_t t_grid, bool ahead)
+      : src_(reader, opt, rep), opt_(opt), t_grid_(t_grid) {
+    if (ahead) {
+      stage_ = std::make_unique<AheadStage>(opt);
+      slots_.resize(kAheadSlots);
+    }
     worker_ = std::thread([this] { produce(); });
   }
   PrefetchSource(const PrefetchSource&) = delete;
@@ -441,27 +565,67 @@ class PrefetchSource {
     return error_.empty() ? src_.error() : error_;
   }
 
+  /// The TickAhead of tick k (ticks are taken in order); null if the reading thread ended
+  /// without it.
+  const TickAhead* ahead_for(std::uint64_t k) {
+    if (ticks_done_.load() <= k) {
+      std::unique_lock<std::mutex> lk(m_);
+      replay_waits_ = true;
+      while (ticks_done_.load() <= k && !ahead_ended_)
+        cv_.wait_for(lk, std::chrono::milliseconds(50));
+      replay_waits_ = false;
+      if (ticks_done_.load() <= k) return nullptr;
+    }
+    return &slots_[static_cast<std::size_t>(k % kAheadSlots)];
+  }
+  /// Tick k is done with its TickAhead.
+  void release(std::uint64_t k) {
+    ticks_released_.store(k + 1);
+    if (reader_waits_.load() && ticks_done_.load() - (k + 1) <= kAheadSlots / 2) {
+      const std::lock_guard<std::mutex> lk(m_);
+      cv_.notify_all();
+    }
+  }
+
  private:
   void produce() {
     std::vector<Rec> block;
-    bool more = true;
     try {
       block.reserve(kBlock);
-      while (more) {
-        Rec r;
-        while (block.size() < kBlock && (more = src_.next(r)))
-          block.push_back(r);
-        std::unique_lock<std::mutex> lk(m_);
-        cv_.wait(lk, [this] { return !full_ || stop_; });
-        if (stop_) return;
-        ready_.swap(block);
-        full_ = true;
-        end_ = !more;
-        produced_failed_ = !more && src_.failed();
-        lk.unlock();
-        cv_.notify_all();
-        block.clear();
+      Rec r;
+      bool ticks = stage_ != nullptr;
+      bool first = true;
+      std::int64_t t0 = 0;
+      std::int64_t t_last = 0;
+      std::uint64_t k = 0;
+      const std::int64_t period = opt_.cycle.period_ns;
+      bool more = true;
+      while ((more = src_.next(r))) {
+        if (ticks && first) {
+          std::string grid;
+          ticks = period > 0 && tick_zero(opt_, t_grid_, r.t_ns, t0, grid);
+          t_last = r.t_ns;
+          first = false;
+        }
+        if (ticks) {
+          // The replay runs tick k before it takes a record stamped after k's due time.
+          while (r.t_ns > t0 + static_cast<std::int64_t>(k) * period) {
+            if (!finish_tick(t0 + static_cast<std::int64_t>(k) * period, block)) return;
+            ++k;
+          }
+          t_last = std::max(t_last, r.t_ns);
+          stage_->take(r);
+        }
+        block.push_back(r);
+        if (block.size() == kBlock && !hand_over(block, false)) return;
       }
+      const bool failed = src_.failed();
+      if (!hand_over(block, true, failed)) return;
+      // After the last record the replay runs the tick it is in only if that tick is due by
+      // the last record's time (replay: "!have && due > t_last" ends it).
+      const std::int64_t due = t0 + static_cast<std::int64_t>(k) * period;
+      if (ticks && !first && !failed && due <= t_last && !finish_tick(due, block)) return;
+      end_ahead();
     } catch (const std::exception& e) {
       std::unique_lock<std::mutex> lk(m_);
       cv_.wait(lk, [this] { return !full_ || stop_; });
@@ -470,9 +634,54 @@ class PrefetchSource {
       full_ = true;
       end_ = true;
       produced_failed_ = true;
+      ahead_ended_ = true;
       lk.unlock();
       cv_.notify_all();
     }
+  }
+  /// Hands `block` over to the replay (waits until it has taken the one before). False when
+  /// the replay is gone.
+  bool hand_over(std::vector<Rec>& block, bool end, bool failed = false) {
+    std::unique_lock<std::mutex> lk(m_);
+    cv_.wait(lk, [this] { return !full_ || stop_; });
+    if (stop_) return false;
+    ready_.swap(block);
+    full_ = true;
+    end_ = end;
+    produced_failed_ = end && failed;
+    lk.unlock();
+    cv_.notify_all();
+    block.clear();
+    return true;
+  }
+  /// Computes the next tick's TickAhead into the ring. False when the replay is gone.
+  bool finish_tick(std::int64_t due, std::vector<Rec>& block) {
+    const std::uint64_t k = ticks_done_.load();
+    if (k - ticks_released_.load() >= kAheadSlots) {
+      // The ring is full: let the replay have the records read so far, then wait until it
+      // has taken half of the ring.
+      if (!block.empty() && !hand_over(block, false)) return false;
+      std::unique_lock<std::mutex> lk(m_);
+      reader_waits_ = true;
+      while (!stop_ && k - ticks_released_.load() > kAheadSlots / 2)
+        cv_.wait_for(lk, std::chrono::milliseconds(50));
+      reader_waits_ = false;
+      if (stop_) return false;
+    }
+    stage_->finish(due, slots_[static_cast<std::size_t>(k % kAheadSlots)]);
+    ticks_done_.store(k + 1);
+    if (replay_waits_.load()) {
+      const std::lock_guard<std::mutex> lk(m_);
+      cv_.notify_all();
+    }
+    return true;
+  }
+  void end_ahead() {
+    {
+      const std::lock_guard<std::mutex> lk(m_);
+      ahead_ended_ = true;
+    }
+    cv_.notify_all();
   }
   void take_block() {
     std::unique_lock<std::mutex> lk(m_);
@@ -486,6 +695,8 @@ class PrefetchSource {
   }
 
   LogSource src_;
+  const ReplayOptions& opt_;
+  std::int64_t t_grid_;
   std::mutex m_;
   std::condition_variable cv_;
   std::vector<Rec> ready_;  // the block handed over (guarded by m_)
@@ -494,6 +705,16 @@ class PrefetchSource {
   bool produced_failed_ = false;
   bool stop_ = false;
   std::string error_;
+  // Ticks ahead: slots_[k % kAheadSlots] holds tick k's TickAhead from ticks_done_ > k until
+  // ticks_released_ > k. The flags say who waits on cv_ (sequentially consistent with the
+  // counters, so a waiter re-checks after any store it could miss).
+  std::unique_ptr<AheadStage> stage_;
+  std::vector<TickAhead> slots_;
+  std::atomic<std::uint64_t> ticks_done_{0};
+  std::atomic<std::uint64_t> ticks_released_{0};
+  std::atomic<bool> replay_waits_{false};
+  std::atomic<bool> reader_waits_{false};
+  bool ahead_ended_ = false;  // guarded by m_
   // The replay's side.
   std::vector<Rec> cur_;
   std::size_t pos_ = 0;
@@ -551,12 +772,6 @@ struct LockstepFirmware {
     return hubs[static_cast<std::size_t>(b)].attach(o);
   }
 };
-
-std::int64_t floor_div(std::int64_t a, std::int64_t b) {
-  std::int64_t q = a / b;
-  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
-  return q;
-}
 
 /// A point of the recording firmware's tick grid, found by a first pass over the log. tcss
 /// stamps the frames it sends with the wake-up time of the tick that sent them (due time plus
@@ -618,7 +833,9 @@ int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int6
     return kReplayBadInput;
   }
   rep.period_ns = period;
-  PrefetchSource src(reader, opt, rep);
+  // The sensing phase and the reference kinematics run ahead on the reading thread.
+  const bool ahead = opt.ahead && opt.sensing.enabled;
+  PrefetchSource src(reader, opt, rep, t_grid, ahead);
   Rec peek;
   bool have = src.next(peek);
   if (!have) {
@@ -627,21 +844,10 @@ int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int6
     return kReplayBadInput;
   }
   rep.t_first_ns = peek.t_ns;
-  std::int64_t t0 = peek.t_ns;
-  rep.tick_grid = "first-frame";
-  if (opt.phase == ReplayPhase::kOffset) {
-    t0 += opt.phase_offset_ns;
-    rep.tick_grid = "offset";
-  }
-  if (opt.phase == ReplayPhase::kOutputs || opt.phase == ReplayPhase::kAuto) {
-    if (t_grid >= 0) {
-      // The recording's grid; tick 0 is its first point at or after the first frame.
-      t0 = t_grid - floor_div(t_grid - peek.t_ns, period) * period;
-      rep.tick_grid = "outputs";
-    } else if (opt.phase == ReplayPhase::kOutputs) {
-      error = reader.name() + ": --tick-phase outputs needs recorded outputs; the log has none";
-      return kReplayBadInput;
-    }
+  std::int64_t t0 = 0;
+  if (!tick_zero(opt, t_grid, peek.t_ns, t0, rep.tick_grid)) {
+    error = reader.name() + ": --tick-phase outputs needs recorded outputs; the log has none";
+    return kReplayBadInput;
   }
   rep.t_tick0_ns = t0;
 
@@ -673,7 +879,10 @@ int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int6
         ++rep.inputs;
         ++rep.inputs_per_bus[b];
         ++pushed_since_tick;
-        if (!fw->rings[b].try_push(peek.frame)) fw->cycle.count_rx_drop_from_rx(peek.bus, 1);
+        // Ahead, the sensor bus's frames go to the reading thread's sensing phase instead.
+        if (!(ahead && peek.bus == kSensorBus) && !fw->rings[b].try_push(peek.frame)) {
+          fw->cycle.count_rx_drop_from_rx(peek.bus, 1);
+        }
       } else if (peek.role == FrameRole::kOutput) {
         ++rep.recorded_outputs;
         ++rep.recorded_per_bus[b];
@@ -696,10 +905,23 @@ int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int6
     }
     pushed_since_tick = 0;
     const hal::TickInfo tick = timer.wait_next();
+    const TickAhead* pre = ahead ? src.ahead_for(k) : nullptr;
+    if (ahead && pre == nullptr) {
+      // Cannot happen: the reading thread computes every tick the replay runs.
+      if (out != nullptr) std::fclose(out);
+      finish_read_stats(reader, rep);
+      error = reader.name() + ": the sensing phase computed ahead stopped before tick " +
+              std::to_string(k) + " (an internal error; --no-ahead replays without it)";
+      return kReplayFailed;
+    }
+    fw->cycle.set_ahead(pre);
     fw->cycle.run_tick(tick, fw->clock);
+    fw->cycle.set_ahead(nullptr);
+    if (ahead) src.release(k);
     ++rep.ticks;
     CycleRecord r;
     while (fw->telemetry.try_pop(r)) {
+      if (opt.on_record) opt.on_record(r);
     }
     for (int b = 0; b < kBuses; ++b) {
       hal::CanFrame f;

@@ -18,6 +18,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -73,6 +74,12 @@ struct ReplayOptions {
   SensingConfig sensing{};
   bool control_enabled = false;  ///< needs sensing.enabled; answers go out on the controller bus
   ControlStageConfig control{};
+  /// With the sensing phase: run it, and the kinematics at the controller's set points, on
+  /// the reading thread a few ticks ahead of the cycle (TickAhead; the same outputs). False:
+  /// everything on the replay's own thread, as the firmware runs it.
+  bool ahead = true;
+  /// Lockstep: called with every tick's CycleRecord, in order (tests; null: none).
+  std::function<void(const CycleRecord&)> on_record;
 };
 
 /// Real-time mode: where the frames go.

@@ -124,6 +124,16 @@ void SensorPath::add_camera_points(std::int64_t t_due_ns) noexcept {
   }
 }
 
+void SensorPath::board_errors(BusCounters& bus) const noexcept {
+  bus.crc_errors = bus.counter_errors = bus.invalid = 0;
+  for (int i = 0; i < ir::kMaxBoards; ++i) {
+    const ir::BoardCounters& bc = rx_.counters(i);
+    bus.crc_errors += bc.crc_errors;
+    bus.counter_errors += bc.counter_errors;
+    bus.invalid += bc.bad_length + bc.out_of_range + bc.unknown_spot;
+  }
+}
+
 void SensorPath::fill_record(SensingRecord& out) const noexcept {
   out.enabled = true;
   out.obstacle_points = static_cast<std::uint16_t>(set_.count);

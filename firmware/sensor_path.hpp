@@ -42,6 +42,15 @@ class SensorPath {
 
   /// @rt_safe One sensor-bus frame; false when it is no sensor-board frame.
   bool on_frame(const hal::CanFrame& f) noexcept;
+  /// @rt_safe One frame taken from the sensor bus, counted in `bus` (rx; unknown_id when it is
+  /// no sensor-board frame; an error frame is counted only, the transport reports it).
+  void take_frame(const hal::CanFrame& f, BusCounters& bus) noexcept {
+    ++bus.rx;
+    if (f.is_error()) return;
+    if (!on_frame(f)) ++bus.unknown_id;
+  }
+  /// @rt_safe Sets the boards' cumulative CRC, counter and invalid-frame counts in `bus`.
+  void board_errors(BusCounters& bus) const noexcept;
 
   /// @rt_safe The sensing phase of the tick due at t_due_ns: advances the boards' link states,
   /// takes the measured pose from `feedback`, reconstructs and filters this tick's readings,
