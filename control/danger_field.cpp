@@ -208,7 +208,10 @@ struct LinkPre {
   double G1 = 0.0;  // ∫ |v| (s - s_c) ds
   bool kink = false;
   // Fixed-node rules of the far (4 or 4 + 4 nodes) and middle (6 or 6 + 6) tiers, split at the
-  // speed minimum s0 when it lies inside the link.
+  // speed minimum s0 when it lies inside the link. Each is filled when an obstacle first needs
+  // it (bit t of `filled`; the nodes depend on the link alone, so the numbers are the same
+  // whenever they are filled): most obstacles of a tick fall in one or two tiers.
+  std::uint8_t filled = 0;
   FixedNodes<6> r6;
   FixedNodes<12> r6k;
   FixedNodes<4> r4;
@@ -259,14 +262,20 @@ LinkPre precompute(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, 
   const double Gx = gs > 0.0 ? (x1 * x1 - x0 * x0) * (g1 * g1 + g1 * g0 + g0 * g0) / (3.0 * gs)
                              : 0.0;  // ∫ |v| (s - s0) ds
   l.G1 = Gx + (l.s0 - l.s_c) * l.G0;
-  fill_rule(l, l.r6, l.r6k, kX6, kW6);
-  fill_rule(l, l.r4, l.r4k, kX4, kW4);
-  fill_rule(l, l.r3, l.r3k, kX3, kW3);
-  fill_rule(l, l.r2, l.r2k, kX2, kW2);
   return l;
 }
 
-CdfSample cdf_at(const LinkPre& l, const Vec3& r_o) noexcept {
+/// The fixed rule of tier `bit` (one of kRule6..kRule2), filled on first use.
+constexpr std::uint8_t kRule6 = 1, kRule4 = 2, kRule3 = 4, kRule2 = 8;
+template <std::size_t M, int N1, int N2>
+void need_rule(LinkPre& l, std::uint8_t bit, FixedNodes<N1>& one, FixedNodes<N2>& two,
+               const std::array<double, M>& X, const std::array<double, M>& Wt) noexcept {
+  if ((l.filled & bit) != 0) return;
+  fill_rule(l, one, two, X, Wt);
+  l.filled = static_cast<std::uint8_t>(l.filled | bit);
+}
+
+CdfSample cdf_at(LinkPre& l, const Vec3& r_o) noexcept {
   CdfSample out;
   Pair p;
   p.a = l.a;
@@ -332,12 +341,16 @@ CdfSample cdf_at(const LinkPre& l, const Vec3& r_o) noexcept {
   } else {
     // eq. (3.4) on fixed nodes; the order falls with the distance in link lengths.
     if (rel2 < kTier6 * kTier6) {
+      need_rule(l, kRule6, l.r6, l.r6k, kX6, kW6);
       l.kink ? panel_fixed(p, l.r6k, cdf, grad) : panel_fixed(p, l.r6, cdf, grad);
     } else if (rel2 < kTier4 * kTier4) {
+      need_rule(l, kRule4, l.r4, l.r4k, kX4, kW4);
       l.kink ? panel_fixed(p, l.r4k, cdf, grad) : panel_fixed(p, l.r4, cdf, grad);
     } else if (rel2 < kTier3 * kTier3) {
+      need_rule(l, kRule3, l.r3, l.r3k, kX3, kW3);
       l.kink ? panel_fixed(p, l.r3k, cdf, grad) : panel_fixed(p, l.r3, cdf, grad);
     } else {
+      need_rule(l, kRule2, l.r2, l.r2k, kX2, kW2);
       l.kink ? panel_fixed(p, l.r2k, cdf, grad) : panel_fixed(p, l.r2, cdf, grad);
     }
   }
@@ -350,7 +363,8 @@ CdfSample cdf_at(const LinkPre& l, const Vec3& r_o) noexcept {
 
 CdfSample link_cdf(const Vec3& r_start, const Vec3& v_start, const Vec3& r_end, const Vec3& v_end,
                    const Vec3& r_o, double k1) noexcept {
-  return cdf_at(precompute(r_start, v_start, r_end, v_end, k1), r_o);
+  LinkPre l = precompute(r_start, v_start, r_end, v_end, k1);
+  return cdf_at(l, r_o);
 }
 
 Vec3 repulsive_vector(const CdfSample& sample) noexcept {
@@ -365,8 +379,7 @@ void link_force(const LinkSegment& link, std::span<const Vec3> obstacles, double
   // No obstacle: no danger, and nothing of the link's field is needed (most ticks of a cell
   // without people; the result is LinkForce{} either way).
   if (obstacles.empty()) return;
-  const LinkPre pre =
-      precompute(link.r_start_m, link.v_start_mps, link.r_end_m, link.v_end_mps, k1);
+  LinkPre pre = precompute(link.r_start_m, link.v_start_mps, link.r_end_m, link.v_end_mps, k1);
   for (std::size_t j = 0; j < obstacles.size(); ++j) {
     const CdfSample sample = cdf_at(pre, obstacles[j]);
     out.force_sum += repulsive_vector(sample);  // eq. (3.6)

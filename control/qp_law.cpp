@@ -27,7 +27,7 @@ bool nonneg_finite(const V& v) noexcept {
   return v.allFinite() && (v.array() >= 0.0).all();
 }
 
-bool arm_input_finite(const QpArmInput& a) noexcept {
+bool arm_input_all_finite(const QpArmInput& a) noexcept {
   return a.q_k.allFinite() && a.qd_k.allFinite() && a.x_k.allFinite() && a.J.allFinite() &&
          a.R_k.allFinite() && a.R_ref.allFinite() && a.Jdot_qd.allFinite() && a.x_ref.allFinite() &&
          a.xd_ref.allFinite() && a.xdd_ref.allFinite() && a.x_ret.allFinite() &&
@@ -42,6 +42,17 @@ bool same_bits(const JointVec& a, const JointVec& b) noexcept {
 }
 
 }  // namespace
+
+// A sum of finite numbers is finite unless it overflows, and a NaN or an infinity among them
+// makes it NaN or infinite: so a finite sum settles it, and only a non-finite one needs the
+// test element by element.
+bool arm_input_finite(const QpArmInput& a) noexcept {
+  const double sum = a.q_k.sum() + a.qd_k.sum() + a.x_k.sum() + a.J.sum() + a.R_k.sum() +
+                     a.R_ref.sum() + a.Jdot_qd.sum() + a.x_ref.sum() + a.xd_ref.sum() +
+                     a.xdd_ref.sum() + a.x_ret.sum() + a.xd_ret.sum() + a.xdd_ret.sum() +
+                     a.qd_ev.sum() + a.qd_ic.sum();
+  return std::isfinite(sum) || arm_input_all_finite(a);
+}
 
 ArmJointLimits kinematic_limits(const ArmModel& arm) noexcept {
   ArmJointLimits out{};

@@ -167,6 +167,10 @@ struct QpArmInput {
   JointVec q_ic = JointVec::Zero();   ///< controller position (posture of relaxed retries)
 };
 
+/// @rt_safe Every number of the arm's input that the law reads before it builds the problem is
+/// finite (all but q_ic, which the relaxed retries read and the solver checks).
+[[nodiscard]] bool arm_input_finite(const QpArmInput& a) noexcept;
+
 /// The dual-arm skill: the right TCP's pose in the left TCP frame is held (eqs. (6.7)–(6.8)).
 struct QpRelativeInput {
   bool active = false;

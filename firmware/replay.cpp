@@ -578,6 +578,25 @@ class PrefetchSource {
     }
     return &slots_[static_cast<std::size_t>(k % kAheadSlots)];
   }
+  /// Asks the cache for what the replay will read of tick k's TickAhead, if it is there: the
+  /// slot was written on the other core, and the tick before gives the loads time to arrive.
+  void prefetch(std::uint64_t k) const noexcept {
+    if (ticks_done_.load(std::memory_order_acquire) <= k) return;
+    const TickAhead& t = slots_[static_cast<std::size_t>(k % kAheadSlots)];
+    const auto range = [](const void* from, const void* to) noexcept {
+      for (const char* c = static_cast<const char*>(from); c < static_cast<const char*>(to);
+           c += 64)
+        __builtin_prefetch(c, 0, 2);
+    };
+    // The obstacle set's first points (its count is not read here: that load would wait), the
+    // rest of the set, the sensing record and counters, the references' keys and task parts.
+    range(&t, &t.obstacles.points[24]);
+    range(&t.obstacles.count, &t.reference[0]);
+    for (const control::ReferenceKinematics& r : t.reference) {
+      range(&r, &r.kin);
+      range(&r.kin.T_world_tcp, &r.kin + 1);
+    }
+  }
   /// Tick k is done with its TickAhead.
   void release(std::uint64_t k) {
     ticks_released_.store(k + 1);
@@ -915,6 +934,7 @@ int run_lockstep(hal::CandumpReader& reader, const ReplayOptions& opt, std::int6
       return kReplayFailed;
     }
     fw->cycle.set_ahead(pre);
+    if (ahead) src.prefetch(k + 1);
     fw->cycle.run_tick(tick, fw->clock);
     fw->cycle.set_ahead(nullptr);
     if (ahead) src.release(k);

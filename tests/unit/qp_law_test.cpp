@@ -531,6 +531,51 @@ TEST_F(QpLawTest, UnreachableReferenceIsTrackedWithinTheLimits) {
   }
 }
 
+// GIVEN an arm's QP input
+// WHEN one of its numbers is NaN or infinite, or two huge finite ones would overflow a sum
+// THEN the input counts as non-finite exactly in the first two cases
+TEST(QpArmInputCheck, NonFiniteNumbersAreFoundAndHugeFiniteOnesAreNot) {
+  const double kNan = std::numeric_limits<double>::quiet_NaN();
+  const double kInf = std::numeric_limits<double>::infinity();
+  QpArmInput a;
+  a.J.setConstant(0.5);
+  EXPECT_TRUE(arm_input_finite(a));
+  QpArmInput huge = a;
+  huge.J(2, 3) = 1e308;
+  huge.x_ret(1) = 1e308;
+  huge.qd_ev(6) = 1e308;
+  EXPECT_TRUE(arm_input_finite(huge));
+  huge.qd_ev(5) = -kInf;
+  EXPECT_FALSE(arm_input_finite(huge));
+  // Each field the law reads, one at a time.
+  const auto poisoned = [&](auto pick, double v) {
+    QpArmInput b = a;
+    pick(b) = v;
+    return arm_input_finite(b);
+  };
+  const auto check = [&](auto pick, const char* name) {
+    EXPECT_FALSE(poisoned(pick, kNan)) << name;
+    EXPECT_FALSE(poisoned(pick, kInf)) << name;
+    EXPECT_FALSE(poisoned(pick, -kInf)) << name;
+    EXPECT_TRUE(poisoned(pick, -1e300)) << name;
+  };
+  check([](QpArmInput& b) -> double& { return b.q_k(6); }, "q_k");
+  check([](QpArmInput& b) -> double& { return b.qd_k(0); }, "qd_k");
+  check([](QpArmInput& b) -> double& { return b.x_k(3); }, "x_k");
+  check([](QpArmInput& b) -> double& { return b.R_k(2, 1); }, "R_k");
+  check([](QpArmInput& b) -> double& { return b.R_ref(0, 2); }, "R_ref");
+  check([](QpArmInput& b) -> double& { return b.J(6, 6); }, "J");
+  check([](QpArmInput& b) -> double& { return b.Jdot_qd(1); }, "Jdot_qd");
+  check([](QpArmInput& b) -> double& { return b.x_ref(2); }, "x_ref");
+  check([](QpArmInput& b) -> double& { return b.xd_ref(4); }, "xd_ref");
+  check([](QpArmInput& b) -> double& { return b.xdd_ref(5); }, "xdd_ref");
+  check([](QpArmInput& b) -> double& { return b.x_ret(6); }, "x_ret");
+  check([](QpArmInput& b) -> double& { return b.xd_ret(0); }, "xd_ret");
+  check([](QpArmInput& b) -> double& { return b.xdd_ret(3); }, "xdd_ret");
+  check([](QpArmInput& b) -> double& { return b.qd_ev(2); }, "qd_ev");
+  check([](QpArmInput& b) -> double& { return b.qd_ic(4); }, "qd_ic");
+}
+
 // GIVEN a configured law and builder
 // WHEN 2,000 dual-arm second-order steps run
 // THEN step() and build() never touch the heap, the relaxed retries (a far reference every
