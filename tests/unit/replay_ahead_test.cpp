@@ -255,5 +255,20 @@ TEST_F(ReplayAhead, GivenADamagedLogWhenReplayedAheadThenEveryTickIsTheSame) {
   EXPECT_GT(last.bus[2].dropped, 0u);
 }
 
+TEST_F(ReplayAhead, GivenABadLineMidwayWhenReplayedAheadThenItStopsWhereTheInlineReplayStops) {
+  // Strict reading: the replay stops at the bad line with file:line, after the same ticks.
+  std::string text = log_;
+  std::size_t at = 0;
+  for (int n = 0; n < 30000; ++n)
+    at = text.find('\n', at) + 1;
+  text.insert(at, "(0000000009.123456) sensor 340#ZZ\n");
+  const ReplayRun inline_run = replay(text, options(), false);
+  const ReplayRun ahead_run = replay(text, options(), true);
+  EXPECT_EQ(inline_run.rc, kReplayBadInput);
+  EXPECT_NE(inline_run.error.find("frames.log:30001"), std::string::npos) << inline_run.error;
+  expect_same_runs(inline_run, ahead_run);
+  EXPECT_GT(ahead_run.rep.ticks, 1000u);
+}
+
 }  // namespace
 }  // namespace tcss::firmware
