@@ -28,6 +28,7 @@
 #include "hal/candump_log.hpp"
 #include "scenario/lockstep.hpp"
 #include "scenario/scenario_file.hpp"
+#include "scenario_replay.hpp"
 
 namespace {
 
@@ -61,17 +62,8 @@ const tcss::scenario::Scenario& default_scenario() {
 /// The replay options of a scenario run: its buses' names, its robot and cell, its law.
 ReplayOptions scenario_options(const tcss::scenario::Scenario& s) {
   ReplayOptions o;
-  o.map = {{"sensor", 0}, {"controller", 1}, {"axes", 2}};
-  tcss::control::ModelLoadResult r =
-      tcss::control::load_robot_model_file(s.robot_path, o.sensing.robot);
-  if (!r.ok()) die(r.message());
-  tcss::control::WorkCellConfig cell;
-  r = tcss::control::load_work_cell_file(s.cell_path, cell);
-  if (!r.ok()) die(r.message());
-  tcss::control::apply_robot_base(cell.T_world_robot, o.sensing.robot);
-  o.sensing.cell = cell.cell;
-  o.sensing.filter_tolerance_m = cell.filter_tolerance_m;
-  o.sensing.enabled = true;
+  std::string err;
+  if (!tcss::test::scenario_replay_options(s, o, err)) die(err);
   // As the scenario runner: the control stage always, the baselines by its response.
   o.control_enabled = true;
   o.control.law = s.law == tcss::scenario::ScenarioLaw::kNullSpace

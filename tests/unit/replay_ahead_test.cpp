@@ -17,11 +17,10 @@
 #include <string>
 #include <vector>
 
-#include "control/robot_model.hpp"
-#include "control/work_cell.hpp"
 #include "firmware/replay.hpp"
 #include "scenario/lockstep.hpp"
 #include "scenario/scenario_file.hpp"
+#include "scenario_replay.hpp"
 
 namespace tcss::firmware {
 namespace {
@@ -125,16 +124,8 @@ class ReplayAhead : public ::testing::Test {
 
   static ReplayOptions options() {
     ReplayOptions o;
-    o.map = {{"sensor", 0}, {"controller", 1}, {"axes", 2}};
-    control::ModelLoadResult r = control::load_robot_model_file(scen_.robot_path, o.sensing.robot);
-    EXPECT_TRUE(r.ok()) << r.message();
-    control::WorkCellConfig cell;
-    r = control::load_work_cell_file(scen_.cell_path, cell);
-    EXPECT_TRUE(r.ok()) << r.message();
-    control::apply_robot_base(cell.T_world_robot, o.sensing.robot);
-    o.sensing.cell = cell.cell;
-    o.sensing.filter_tolerance_m = cell.filter_tolerance_m;
-    o.sensing.enabled = true;
+    std::string err;
+    EXPECT_TRUE(test::scenario_replay_options(scen_, o, err)) << err;
     o.control_enabled = true;
     return o;
   }

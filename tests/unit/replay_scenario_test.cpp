@@ -10,11 +10,10 @@
 #include <filesystem>
 #include <string>
 
-#include "control/robot_model.hpp"
-#include "control/work_cell.hpp"
 #include "firmware/replay.hpp"
 #include "scenario/lockstep.hpp"
 #include "scenario/scenario_file.hpp"
+#include "scenario_replay.hpp"
 
 namespace tcss::firmware {
 namespace {
@@ -29,15 +28,8 @@ ReplayOptions scenario_options(const scenario::Scenario& s, bool sensing, bool c
   ReplayOptions o;
   o.map = {{"sensor", 0}, {"controller", 1}, {"axes", 2}};
   if (!sensing) return o;
-  control::ModelLoadResult r = control::load_robot_model_file(s.robot_path, o.sensing.robot);
-  EXPECT_TRUE(r.ok()) << r.message();
-  control::WorkCellConfig cell;
-  r = control::load_work_cell_file(s.cell_path, cell);
-  EXPECT_TRUE(r.ok()) << r.message();
-  control::apply_robot_base(cell.T_world_robot, o.sensing.robot);
-  o.sensing.cell = cell.cell;
-  o.sensing.filter_tolerance_m = cell.filter_tolerance_m;
-  o.sensing.enabled = true;
+  std::string err;
+  EXPECT_TRUE(test::scenario_replay_options(s, o, err)) << err;
   o.control_enabled = control_on;
   return o;
 }
