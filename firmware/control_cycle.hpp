@@ -107,7 +107,9 @@ class ControlCycle {
   /// The tick's obstacle set, for the control stage (empty when sensing is not attached).
   [[nodiscard]] const ObstacleSet& obstacles() const noexcept;
   /// @rt_safe What was computed ahead for the next run_tick() (null: nothing, the cycle runs
-  /// every phase itself). Set before each tick; `a` must live until run_tick() returns.
+  /// every phase itself). Set before each tick; `a` must live until run_tick() returns. While
+  /// ticks come with one, the cycle's own sensing phase does not run: between ticks,
+  /// obstacles() and sensing() show that idle one.
   void set_ahead(const TickAhead* a) noexcept { ahead_ = a; }
   /// The sensing phase (nullptr when not attached); the non-const one is for the camera
   /// driver's push_skeleton_from_non_rt().

@@ -50,7 +50,7 @@ firmware options (lockstep; default: the pass-through firmware, as --no-sensors)
   --no-control        sensing only, no control stage (set points pass through)
   --no-ahead          run the sensing phase and the kinematics at the controller's set
                       points on the replay's own thread, as the firmware does, instead of
-                      a few ticks ahead on the log's reading thread (the same outputs;
+                      up to 512 ticks ahead on the log's reading thread (the same outputs;
                       slower)
 realtime options:
   --transport T       socketcan | sim | auto (default auto: socketcan when the controller

@@ -517,10 +517,11 @@ class AheadStage {
 /// With an AheadStage the thread also assigns the records to ticks as the replay does (the
 /// same tick grid, the same rule: a record belongs to the first tick due at or after its
 /// time) and computes each tick's TickAhead into a ring of kAheadSlots, which the replay takes
-/// with ahead_for() and gives back with release(). The TickAhead of a tick is in the ring
-/// before the first record after that tick is handed over, and the thread hands over the
-/// records it holds before it waits for room in the ring, so neither side waits for the other
-/// in a circle.
+/// with ahead_for() and gives back with release(). Before the thread waits for room in the
+/// ring it hands over every record it has read, the one that ends the ticks it is computing
+/// included; the replay then has the records of every tick in the ring, and the ring has the
+/// TickAhead of every tick whose records the replay holds but has not run. So neither side
+/// waits for the other in a circle, also across a gap in the log longer than the ring.
 class PrefetchSource {
  public:
   static constexpr std::size_t kBlock = 2048;
@@ -626,6 +627,11 @@ class PrefetchSource {
           t_last = r.t_ns;
           first = false;
         }
+        // The record goes into the block before the ticks it ends are computed: the replay
+        // must see it to end the tick before it, and across a gap of more ticks than the ring
+        // holds the ring fills before those ticks are all done (finish_tick then hands the
+        // block over, this record in it).
+        block.push_back(r);
         if (ticks) {
           // The replay runs tick k before it takes a record stamped after k's due time.
           while (r.t_ns > t0 + static_cast<std::int64_t>(k) * period) {
@@ -635,8 +641,7 @@ class PrefetchSource {
           t_last = std::max(t_last, r.t_ns);
           stage_->take(r);
         }
-        block.push_back(r);
-        if (block.size() == kBlock && !hand_over(block, false)) return;
+        if (block.size() >= kBlock && !hand_over(block, false)) return;
       }
       const bool failed = src_.failed();
       if (!hand_over(block, true, failed)) return;

@@ -75,7 +75,7 @@ struct ReplayOptions {
   bool control_enabled = false;  ///< needs sensing.enabled; answers go out on the controller bus
   ControlStageConfig control{};
   /// With the sensing phase: run it, and the kinematics at the controller's set points, on
-  /// the reading thread a few ticks ahead of the cycle (TickAhead; the same outputs). False:
+  /// the reading thread up to 512 ticks ahead of the cycle (TickAhead; the same outputs). False:
   /// everything on the replay's own thread, as the firmware runs it.
   bool ahead = true;
   /// Lockstep: called with every tick's CycleRecord, in order (tests; null: none).

@@ -10,9 +10,12 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -259,6 +262,41 @@ TEST_F(ReplayAhead, GivenABadLineMidwayWhenReplayedAheadThenItStopsWhereTheInlin
   EXPECT_NE(inline_run.error.find("frames.log:30001"), std::string::npos) << inline_run.error;
   expect_same_runs(inline_run, ahead_run);
   EXPECT_GT(ahead_run.rep.ticks, 1000u);
+}
+
+TEST_F(ReplayAhead, GivenAGapLongerThanTheRingWhenReplayedAheadThenItGoesOnAsInline) {
+  // Every line after the 25 000th five seconds later: 1250 ticks without a frame, more than the
+  // ring of ticks computed ahead holds (the reading thread must hand over the record after the
+  // gap before it waits for room).
+  std::string text;
+  {
+    std::istringstream in(log_);
+    int n = 0;
+    for (std::string l; std::getline(in, l); ++n) {
+      if (n >= 25000) {
+        const std::size_t close = l.find(')');
+        ASSERT_NE(close, std::string::npos);
+        const double t = std::stod(l.substr(1, close - 1)) + 5.0;
+        char stamp[32];
+        std::snprintf(stamp, sizeof stamp, "(%017.6f", t);
+        l = stamp + l.substr(close);
+      }
+      text += l + "\n";
+    }
+  }
+  const ReplayRun inline_run = replay(text, options(), false);
+  // A hang here is the failure this case is about: give up after two minutes.
+  auto ahead = std::async(std::launch::async, [&] { return replay(text, options(), true); });
+  if (ahead.wait_for(std::chrono::minutes(2)) != std::future_status::ready) {
+    ADD_FAILURE() << "the replay with the part computed ahead did not finish";
+    std::fflush(nullptr);
+    std::_Exit(1);
+  }
+  const ReplayRun ahead_run = ahead.get();
+  ASSERT_TRUE(inline_run.rc == kReplayIdentical || inline_run.rc == kReplayDiffers)
+      << inline_run.error;
+  expect_same_runs(inline_run, ahead_run);
+  EXPECT_GT(ahead_run.rep.ticks, 5000u + 1250u);
 }
 
 }  // namespace
