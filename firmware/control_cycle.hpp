@@ -91,6 +91,12 @@ class ControlCycle {
   /// Counters kept by the rx tasks (ring drops, transport overflows) are added by them here.
   /// @rt_safe Called by the rx task of `bus` only.
   void count_rx_drop_from_rx(int bus, std::uint64_t n) noexcept;
+  /// Frames of `bus` dropped before the cycle saw them (ring full, transport overflow), so far.
+  [[nodiscard]] std::uint64_t rx_drops(int bus) const noexcept {
+    return rx_drops_[static_cast<std::size_t>(bus)].load(std::memory_order_relaxed);
+  }
+  /// Set points that could not be sent (transmit queue full after the retry), so far.
+  [[nodiscard]] std::uint64_t tx_dropped() const noexcept { return tx_dropped_; }
 
   [[nodiscard]] const CycleRecord& last_record() const noexcept { return record_; }
   [[nodiscard]] const SafetySupervisor& supervisor() const noexcept { return supervisor_; }

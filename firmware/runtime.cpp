@@ -66,9 +66,10 @@ hal::CanBusOptions bus_rx_options(int bus) {
 namespace {
 
 /// The rx task of one bus: waits for frames, hands each to the frame log and the ring.
-/// Never waits on the control task: a full ring drops and counts.
+/// Never waits on the control task: a full ring drops and counts (also in `ring_full`, read
+/// after the task is joined).
 void rx_loop(hal::CanBus& bus, int index, RxRing& ring, ControlCycle& cycle, FrameTap* tap,
-             const std::atomic<bool>& stop) {
+             const std::atomic<bool>& stop, std::uint64_t& ring_full) {
   std::uint64_t overflows_seen = 0;
   hal::CanFrame f;
   while (!stop.load(std::memory_order_relaxed)) {
@@ -77,7 +78,10 @@ void rx_loop(hal::CanBus& bus, int index, RxRing& ring, ControlCycle& cycle, Fra
       const hal::IoResult r = bus.try_receive(f);
       if (r != hal::IoResult::kOk) break;
       if (tap != nullptr) tap->on_rx(index, f);
-      if (!ring.try_push(f)) cycle.count_rx_drop_from_rx(index, 1);
+      if (!ring.try_push(f)) {
+        cycle.count_rx_drop_from_rx(index, 1);
+        ++ring_full;
+      }
     }
     const std::uint64_t ovf = bus.stats().rx_overflows;
     if (ovf != overflows_seen) {
@@ -184,7 +188,7 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
       o.fifo_priority = cfg.rt.fifo_priority > 0 ? kTaskTable[b].priority : 0;
       o.cpu = -1;
       (void)hal::setup_thread_rt(o);
-      rx_loop(*rx_bus[b], b, (*rings)[b], *cycle, log.get(), rx_stop);
+      rx_loop(*rx_bus[b], b, (*rings)[b], *cycle, log.get(), rx_stop, result.ring_full[b]);
     });
   }
   std::thread telemetry_thread([&] {
@@ -283,6 +287,10 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
   for (int b = 0; b < kBuses; ++b) {
     result.bus_stats[b] = rx_bus[b]->stats();
     result.bus[b] = last.bus[b];
+    // The rx tasks are joined: what they dropped after the last tick counts too, and what
+    // they received after it is still in the ring.
+    result.bus[b].dropped = cycle->rx_drops(b) + (b == kAxes ? cycle->tx_dropped() : 0);
+    result.unread[b] = (*rings)[b].size();
   }
   result.bus[kAxes].tx = axes_tx->stats().tx_frames;
   return 0;
@@ -303,7 +311,9 @@ std::string summary_json(const RuntimeConfig& cfg, const RuntimeResult& r) {
                            {"unknown_id", c.unknown_id},
                            {"invalid", c.invalid},
                            {"error_frames", r.bus_stats[b].error_frames},
-                           {"transport_overflows", r.bus_stats[b].rx_overflows}};
+                           {"transport_overflows", r.bus_stats[b].rx_overflows},
+                           {"ring_full", r.ring_full[b]},
+                           {"unread", r.unread[b]}};
   }
   json faults = json::array();
   for (int b = 0; b < kFaultCount; ++b) {

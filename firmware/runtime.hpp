@@ -63,6 +63,11 @@ struct RuntimeResult {
   TelemetryStats stats;
   std::array<hal::CanBusStats, kBuses> bus_stats{};
   std::array<BusCounters, kBuses> bus{};
+  /// Per bus: frames the rx task received (and logged) but dropped because the ring was full.
+  std::array<std::uint64_t, kBuses> ring_full{};
+  /// Per bus: frames received (and logged) after the last tick took its inputs, still in the
+  /// ring when the run ended. Received = rx + ring_full + unread.
+  std::array<std::uint64_t, kBuses> unread{};
   hal::TimerStats timer{};
   hal::RtReport rt{};
   std::uint64_t telemetry_drops = 0;

@@ -62,15 +62,17 @@ per_id = {}
 for msg in can.CanutilsLogReader(f"{work}/fw/frames.log"):
     per_id[msg.arbitration_id] = per_id.get(msg.arbitration_id, 0) + 1
 axes = summary["frames"]["axes"]
-assert per_id.get(0x100, 0) + per_id.get(0x101, 0) == ctl["rx"], (per_id, ctl)
+# Every frame received is in the log: the cycle took it (rx), the full ring dropped it
+# (ring_full), or it came after the last tick took its inputs (unread).
+received = lambda c: c["rx"] + c["ring_full"] + c["unread"]
+assert per_id.get(0x100, 0) + per_id.get(0x101, 0) == received(ctl), (per_id, ctl)
 assert per_id.get(0x080, 0) + per_id.get(0x081, 0) == axes["tx"], (per_id, axes)
-# The axes computer's reply to the last tick's set points may be logged after that tick.
-assert 0 <= per_id.get(0x090, 0) + per_id.get(0x091, 0) - axes["rx"] <= 2, (per_id, axes)
+# The axes computer's feedback keeps coming after the last tick: that part is unread.
+assert per_id.get(0x090, 0) + per_id.get(0x091, 0) == received(axes), (per_id, axes)
 sensor = summary["frames"]["sensor"]
 board_frames = sum(n for i, n in per_id.items() if 0x300 <= i < 0x380)
-# The boards run on past the firmware's last tick: the frames logged by the rx task after it
-# stay in the ring, unconsumed (a few at 40 ms status plus readings).
-assert 0 <= board_frames - sensor["rx"] <= 32 and sensor["unknown_id"] == 0, (board_frames, sensor)
+# The boards run on past the firmware's last tick: those frames are unread.
+assert board_frames == received(sensor) and sensor["unknown_id"] == 0, (board_frames, sensor)
 assert sensor["crc_errors"] == 0 and sensor["counter_errors"] == 0, sensor
 sensing = summary["sensing"]
 assert sensing["enabled"], sensing
