@@ -132,17 +132,23 @@ PointVerdict classify_point(const Vec3& r_o_m, const std::array<ArmKinematics, k
   return PointVerdict::kUnknownObstacle;
 }
 
-PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m,
+PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m, int spot_arm,
                            const std::array<ArmKinematics, kArms>& arms, const WorkCell& cell,
                            double tolerance_m) noexcept {
   const CapsuleShape probe{spot_m, end_m, tolerance_m > 0.0 ? tolerance_m : 1e-6};
   const Vec3 dir = end_m - spot_m;
   const Vec3 mid = 0.5 * (spot_m + end_m);
   const double half = 0.5 * (end_m - spot_m).norm() + probe.r;
-  for (const ArmKinematics& arm : arms) {
-    for (const LinkSegment& l : arm.links) {
-      if (!heads_into(spot_m, dir, closest_on_segment(spot_m, l.r_start_m, l.r_end_m), l.radius_m))
-        continue;
+  for (int a = 0; a < kArms; ++a) {
+    for (const LinkSegment& l : arms[static_cast<std::size_t>(a)].links) {
+      const Vec3 nearest = closest_on_segment(spot_m, l.r_start_m, l.r_end_m);
+      // A body of the other arm within the tolerance of the spot covers it (or may, given the
+      // pose's uncertainty), whichever way the beam looks. Without this the verdict flipped on
+      // a tenth of a millimetre where the spot met that arm's surface.
+      if (a != spot_arm && (spot_m - nearest).norm() <= l.radius_m + probe.r) {
+        return PointVerdict::kOwnArm;
+      }
+      if (!heads_into(spot_m, dir, nearest, l.radius_m)) continue;
       const Vec3 lmid = 0.5 * (l.r_start_m + l.r_end_m);
       const double bound = 0.5 * (l.r_end_m - l.r_start_m).norm() + l.radius_m + half;
       if ((mid - lmid).squaredNorm() > bound * bound) continue;
@@ -154,6 +160,8 @@ PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m,
     const FixtureBox& box = cell.boxes[static_cast<std::size_t>(i)];
     const Vec3 local = box.T_world_box.inverse() * spot_m;
     const Vec3 nearest = box.T_world_box * nearest_on_box_local(box, local);
+    // A fixture within the tolerance of the spot covers it, as the other arm does.
+    if ((spot_m - nearest).norm() <= probe.r) return PointVerdict::kFixture;
     if (!heads_into(spot_m, dir, nearest, 0.0)) continue;
     const double bound = box.half_extents_m.norm() + half;
     if ((mid - box.T_world_box.translation()).squaredNorm() > bound * bound) continue;

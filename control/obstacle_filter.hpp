@@ -46,10 +46,13 @@ enum class PointVerdict : std::uint8_t {
 /// @rt_safe Classifies a "too close" reading (thesis, section 5.1: under the Sharp's minimum
 /// range its output is ambiguous): the obstacle lies somewhere on the beam between the spot at
 /// `spot_m` and `end_m` (the minimum range along the beam). The reading is explained when that
-/// segment, widened by `tolerance_m`, meets a known body: the beam is blocked there by the other
-/// arm, another link or a fixture. Bodies that contain the spot itself (the shell it is mounted
-/// on) cannot block its beam and are not considered, as the simulated boards do.
-[[nodiscard]] PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m,
+/// segment, widened by `tolerance_m`, meets a known body that the beam heads into: the beam is
+/// blocked there by the other arm, another link or a fixture. Bodies of the spot's own arm
+/// (`spot_arm`) that contain the spot (the shell it is mounted on, a neighbour's capsule at a
+/// joint) cannot block its beam and are not considered, as the simulated boards do. A body of
+/// the other arm or a fixture within `tolerance_m` of the spot covers it and explains the
+/// reading whichever way the beam looks.
+[[nodiscard]] PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m, int spot_arm,
                                          const std::array<ArmKinematics, kArms>& arms,
                                          const WorkCell& cell, double tolerance_m) noexcept;
 

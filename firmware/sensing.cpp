@@ -83,8 +83,8 @@ void SensingStage::process(const ir::IrBoardsRx& rx, const LinkFrames& T,
     // is taken at 8 cm, as a measured reading.
     const control::PointVerdict v =
         tr.r.distance == ir::kTooClose
-            ? control::classify_beam(T_link * spot.T_link_spot.translation(), r_o, arms, cell_,
-                                     tolerance_m_)
+            ? control::classify_beam(T_link * spot.T_link_spot.translation(), r_o, ref.arm, arms,
+                                     cell_, tolerance_m_)
             : control::classify_point(r_o, arms, cell_, tolerance_m_);
     if (v == control::PointVerdict::kOwnArm) {
       ++out.own_arm;

@@ -171,13 +171,17 @@ int SimulatedBoards::step(std::int64_t t_ns, const std::array<control::JointVec,
             hit = 2;
           }
         }
-        for (const auto& ak : k) {
-          for (const auto& l : ak.links) {
+        for (int b = 0; b < control::kArms; ++b) {
+          for (const auto& l : k[static_cast<std::size_t>(b)].links) {
             const double t = ray_capsule(o, d, Capsule{l.r_start_m, l.r_end_m, l.radius_m});
-            if (t > 0.0 && t < best) {
+            // 0: the beam starts inside the capsule. Its own arm's capsules around the spot
+            // (the shell it is mounted on, a neighbour's at a joint) do not block it; the
+            // other arm's does: that arm covers the spot.
+            if (t == 0.0 && b == a) continue;
+            if (t < best) {
               best = t;
               hit = 3;
-            }  // 0: the spot's own shell
+            }
           }
         }
       }

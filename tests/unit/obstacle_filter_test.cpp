@@ -154,11 +154,12 @@ TEST_F(Filter, ATooCloseBeamBlockedByAnotherLinkIsExplained) {
       continue;
     ++checked;
     EXPECT_EQ(classify_point(end, arms, cell, 0.01), PointVerdict::kUnknownObstacle) << i;
-    EXPECT_EQ(classify_beam(spot, end, arms, cell, 0.01), PointVerdict::kOwnArm) << i;
+    EXPECT_EQ(classify_beam(spot, end, 1, arms, cell, 0.01), PointVerdict::kOwnArm) << i;
   }
   EXPECT_GT(checked, 0);
   // Looking away from the link, nothing blocks the beam: a person within 8 cm, kept.
-  EXPECT_EQ(classify_beam(spot, spot + 0.08 * n, arms, cell, 0.01), PointVerdict::kUnknownObstacle);
+  EXPECT_EQ(classify_beam(spot, spot + 0.08 * n, 1, arms, cell, 0.01),
+            PointVerdict::kUnknownObstacle);
 }
 
 TEST_F(Filter, ATooCloseBeamIgnoresTheShellItIsMountedOn) {
@@ -169,12 +170,54 @@ TEST_F(Filter, ATooCloseBeamIgnoresTheShellItIsMountedOn) {
   const Vec3 spot = mid + l.radius_m * n;
   const Vec3 end = spot + 0.08 * n;
   if (exact_arm_distance(end) > 0.05 && exact_box_distance(cell.boxes[0], end) > 0.05) {
-    EXPECT_EQ(classify_beam(spot, end, arms, cell, 0.03), PointVerdict::kUnknownObstacle);
+    EXPECT_EQ(classify_beam(spot, end, 0, arms, cell, 0.03), PointVerdict::kUnknownObstacle);
   }
   // Looking down at the table 5 cm below: blocked by the fixture.
   const Vec3 above(0.45, 0.3, -0.03 + 0.05);
-  EXPECT_EQ(classify_beam(above, above - Vec3(0, 0, 0.08), arms, cell, 0.01),
+  EXPECT_EQ(classify_beam(above, above - Vec3(0, 0, 0.08), 0, arms, cell, 0.01),
             PointVerdict::kFixture);
+}
+
+// A spot that the other arm (or a fixture) covers: the simulated boards read "too close" when
+// the beam starts inside that body, and the measured pose may put the spot a little inside or
+// outside its surface. Within the tolerance of such a body the reading is explained whichever
+// way the beam looks; farther out, a beam looking away is not blocked by it.
+TEST_F(Filter, ATooCloseSpotCoveredByTheOtherArmOrAFixtureIsExplained) {
+  const LinkSegment& l = arms[1].links[3];
+  const Vec3 mid = 0.5 * (l.r_start_m + l.r_end_m);
+  const Vec3 n = (l.r_end_m - l.r_start_m).unitOrthogonal();
+  const double tol = 0.03;
+  for (const double off : {-0.02, -0.001, 0.0, 0.001, 0.01, 0.029}) {
+    const Vec3 spot = mid + (l.radius_m + off) * n;
+    ASSERT_LT(std::abs(exact_arm_distance(spot) - off), 1e-9) << off;
+    // On the left arm, looking straight away from the right arm's link 3.
+    EXPECT_EQ(classify_beam(spot, spot + 0.08 * n, 0, arms, cell, tol), PointVerdict::kOwnArm)
+        << off;
+    // On the right arm itself, that link is its own (its shell or a neighbour's): looking away,
+    // nothing blocks the beam.
+    if (exact_box_distance(cell.boxes[0], spot + 0.08 * n) > 0.05) {
+      EXPECT_EQ(classify_beam(spot, spot + 0.08 * n, 1, arms, cell, tol),
+                PointVerdict::kUnknownObstacle)
+          << off;
+    }
+  }
+  // Four centimetres off the other arm and looking away: not covered, the reading is kept.
+  const Vec3 far = mid + (l.radius_m + 0.04) * n;
+  ASSERT_GT(exact_arm_distance(far), tol);
+  EXPECT_EQ(classify_beam(far, far + 0.08 * n, 0, arms, cell, tol), PointVerdict::kUnknownObstacle);
+  // A spot just inside the table, or 2 cm above it, looking up: covered by the fixture.
+  for (const double z : {-0.035, -0.01}) {
+    const Vec3 spot(0.45, 0.4, z);
+    EXPECT_EQ(classify_beam(spot, spot + Vec3(0, 0, 0.08), 0, arms, cell, tol),
+              PointVerdict::kFixture)
+        << z;
+  }
+  // 4 cm above it, looking up: not covered.
+  const Vec3 up(0.45, 0.4, -0.03 + 0.04);
+  if (exact_arm_distance(up) > 0.15) {
+    EXPECT_EQ(classify_beam(up, up + Vec3(0, 0, 0.08), 0, arms, cell, tol),
+              PointVerdict::kUnknownObstacle);
+  }
 }
 
 TEST_F(Filter, ClassifyingAllocatesNothing) {
@@ -183,7 +226,7 @@ TEST_F(Filter, ClassifyingAllocatesNothing) {
   for (int i = 0; i < 96; ++i) {
     n += classify_point({0.1 + 0.005 * i, 0.0, 0.3}, arms, cell, 0.03) ==
          PointVerdict::kUnknownObstacle;
-    n += classify_beam({0.1 + 0.005 * i, 0.0, 0.3}, {0.1 + 0.005 * i, 0.0, 0.38}, arms, cell,
+    n += classify_beam({0.1 + 0.005 * i, 0.0, 0.3}, {0.1 + 0.005 * i, 0.0, 0.38}, 0, arms, cell,
                        0.03) == PointVerdict::kUnknownObstacle;
   }
   EXPECT_EQ(counter.allocations(), 0);

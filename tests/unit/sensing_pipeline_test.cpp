@@ -8,7 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
+#include <random>
+#include <vector>
 
 #include "alloc_counter.hpp"
 #include "control/kinematics.hpp"
@@ -173,6 +176,76 @@ TEST(SensingPipeline, GivenAConeBeamThenAThinPoleOffTheAxisIsSeen) {
       EXPECT_NEAR(boards.truth(0, 0).true_m, 0.45, 0.02);
     }
   }
+}
+
+// The arms start folded together in front of the body (the emulated IRC5's home pose), where
+// spots of the right arm lie inside the capsules of the left arm's wrist, or at their surface.
+// The boards measure at a pose a few milliseconds older or newer than the one the firmware
+// filters with (bus latency, a late tick): as the right arm leaves, the verdict must not flip
+// on a fraction of a millimetre at the left arm's surface and put a person there.
+TEST(SensingPipeline, GivenTheArmsFoldedTogetherWhenTheBoardsPoseLagsThenTheCellStaysEmpty) {
+  constexpr double kDeg = M_PI / 180.0;
+  control::JointVec home_l;
+  home_l << 0.0, -130.0, -135.0, 30.0, 0.0, 40.0, 0.0;
+  home_l *= kDeg;
+  control::JointVec home_r = home_l;
+  home_r(2) = -home_r(2);
+  // Directions of the right arm's departure: the one of the task run that first showed the
+  // flip (rad/s), and seeded random ones of the same speed.
+  std::vector<control::JointVec> dirs(1);
+  dirs[0] << 0.2013, 0.5857, -1.2955, 0.0332, -0.5931, 0.0184, 0.2426;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (int i = 0; i < 11; ++i) {
+    control::JointVec d;
+    for (int j = 0; j < 7; ++j)
+      d(j) = g(rng);
+    dirs.push_back(d * (dirs[0].norm() / d.norm()));
+  }
+  std::uint64_t points = 0, readings = 0, near_left = 0;
+  for (std::size_t di = 0; di < dirs.size(); ++di) {
+    for (const double lag_s : {-0.004, 0.002, 0.004, 0.008}) {
+      Pipeline p;
+      firmware::ObstacleSet set;
+      for (int k = 0; k < 100; ++k) {  // 0.4 s: out of the fold and away
+        const double t_s = k * 0.004;
+        const std::int64_t t = static_cast<std::int64_t>(k) * 4'000'000;
+        p.clock.set_ns(t);
+        std::array<control::JointVec, 2> q_boards{home_l, home_r + dirs[di] * (t_s - lag_s)};
+        std::array<control::JointVec, 2> q_fw{home_l, home_r + dirs[di] * t_s};
+        if (t_s < lag_s) q_boards[1] = home_r;  // still at rest when the boards measured
+        std::array<control::JointVec, 2> qd{};
+        qd[0].setZero();
+        qd[1].setZero();
+        p.boards->step(t, q_boards, p.world, *p.boards_bus);
+        for (int sp = 0; sp < p.model.arms[1].spot_count; ++sp) {
+          const auto& truth = p.boards->truth(1, sp);
+          near_left += truth.hit == 3 && truth.true_m < 0.08 ? 1 : 0;
+        }
+        hal::CanFrame f;
+        while (p.fw_bus->try_receive(f) == hal::IoResult::kOk)
+          p.rx->on_frame(f);
+        p.rx->update(t);
+        std::array<control::ArmKinematics, 2> arms{};
+        (void)control::compute_robot_kinematics(p.model, q_fw, qd, arms);
+        p.sensing->process(*p.rx, q_fw, arms, t, set);
+        p.rx->clear_tick();
+        readings += set.readings;
+        points += static_cast<std::uint64_t>(set.count);
+        EXPECT_EQ(set.count, 0) << "direction " << di << ", lag " << lag_s * 1e3 << " ms, tick "
+                                << k << ": board " << int(set.points[0].board) << " spot "
+                                << int(set.points[0].spot);
+      }
+    }
+  }
+  EXPECT_GT(readings, 10000u);
+  EXPECT_GT(near_left, 0u);  // right-arm spots did read an arm under 8 cm
+  EXPECT_EQ(points, 0u);
+  std::printf(
+      "folded arms: %llu readings, %llu right-arm spot states reading an arm under 8 cm, "
+      "%llu points\n",
+      static_cast<unsigned long long>(readings), static_cast<unsigned long long>(near_left),
+      static_cast<unsigned long long>(points));
 }
 
 TEST(SensingPipeline, TheSensingStageAllocatesNothing) {
