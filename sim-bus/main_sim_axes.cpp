@@ -44,9 +44,8 @@ int main(int argc, char** argv) {
       ++valid;
       const int arm = f.id == drivers::axes::kSetpointLeftId ? 0 : 1;
       const auto& rx = ax.setpoints();
-      if (!o.record_path.empty() && rx.pending(arm) > 0) {
-        record.push_back({arm, rx.sample(arm, rx.pending(arm) - 1)});
-      }
+      // The frame's own sample (the per-tick queue stops growing after a long stall).
+      if (!o.record_path.empty() && rx.has_latest(arm)) record.push_back({arm, rx.latest(arm)});
     }
     ax.step(static_cast<std::uint32_t>(t.index), t.t_wake_ns, *bus);
   }

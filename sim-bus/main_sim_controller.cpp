@@ -34,15 +34,17 @@ int main(int argc, char** argv) {
   std::uint32_t seq = 0;
   while (!sim::g_peer_stop.load() && (o.duration_s == 0 || seq < cycles)) {
     const hal::TickInfo t = timer.wait_next();
-    seq = static_cast<std::uint32_t>(t.index);
-    if (o.duration_s != 0 && seq >= cycles) break;
-    const auto sent_before = mc.sent();
-    mc.step(seq, static_cast<double>(seq) * 0.004, *bus);
-    if (!o.record_path.empty() && mc.sent() - sent_before == 2) {
-      record.push_back({0, mc.last_sent(0)});
-      record.push_back({1, mc.last_sent(1)});
+    // Logical ticks: a late wake-up catches up tick by tick, so every set point of the
+    // trajectory is sent (in a burst after a stall), none skipped.
+    while (seq <= t.index && (o.duration_s == 0 || seq < cycles)) {
+      const auto sent_before = mc.sent();
+      mc.step(seq, static_cast<double>(seq) * 0.004, *bus);
+      if (!o.record_path.empty() && mc.sent() - sent_before == 2) {
+        record.push_back({0, mc.last_sent(0)});
+        record.push_back({1, mc.last_sent(1)});
+      }
+      ++seq;
     }
-    ++seq;
   }
   if (!o.record_path.empty() &&
       !sim::write_setpoint_csv(o.record_path, record.data(), record.size())) {

@@ -20,10 +20,10 @@ trap cleanup EXIT
 set +e
 # This shared machine stalls whole processes for up to ~17 ms (docs/timing.md), and longer while
 # other tests build or run beside this one: longer than the firmware's 14 ms lost-stream timeout
-# for a real-time target. The run uses 50 / 200 ms so that a stall of the world is not a lost
-# controller; the firmware's faults are printed either way.
+# for a real-time target. The run uses 50 / 1000 ms (boards: lost after 3 s) so that a stall
+# of the world is not a lost controller; the firmware's faults are printed either way.
 "$BIN" --mode realtime --transport sim --buses "$tag-s,$tag-c,$tag-a" --no-baselines \
-  --firmware-args "--stale-after-ms 50 --lost-after-ms 200" \
+  --firmware-args "--stale-after-ms 50 --lost-after-ms 1000 --board-lost-after-ms 3000" \
   --out "$OUT/realtime" "$SRC/scenarios/default.toml"
 rc=$?
 set -e

@@ -28,9 +28,11 @@ else
   fault_args=(--scenario "$work/fault.toml" --people-from-s 0.5)
 fi
 rm -rf "$work/fw" "$work/fw.ready"
-"$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 5 > "$work/axes.out" 2>&1 &
+# The peers run until they are stopped after the firmware's last tick (a firmware slow to
+# start must not outlive them).
+"$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 0 > "$work/axes.out" 2>&1 &
 axes_pid=$!
-"$bin/tcss-sim-boards" --transport sim --iface $sensor --axes-bus $axes --duration-s 5 \
+"$bin/tcss-sim-boards" --transport sim --iface $sensor --axes-bus $axes --duration-s 0 \
   --robot "$src/config/robot/yumi.toml" --cell "$src/config/cell/default.toml" \
   "${fault_args[@]}" > "$work/boards.out" 2>&1 &
 boards_pid=$!
@@ -46,6 +48,7 @@ for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
 [ -e "$work/fw.ready" ] || { echo "the firmware did not become ready"; cat "$work/fw.out"; exit 1; }
 "$bin/tcss-sim-controller" --transport sim --iface $controller --duration-s 4 > "$work/ctl.out" 2>&1
 wait $fw_pid || { echo "firmware failed"; cat "$work/fw.out"; exit 1; }
+kill -TERM $axes_pid $boards_pid
 wait $axes_pid $boards_pid
 cat "$work/boards.out"
 /usr/bin/python3 - "$work" $mode <<'PY'

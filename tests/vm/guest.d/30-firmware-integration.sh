@@ -9,9 +9,11 @@
 # timeout: 90
 B=/opt/tcss/bin
 rm -rf /tmp/it && mkdir -p /tmp/it
-candump -L vcan0 vcan1 vcan2 >/tmp/it/candump.log 2>/tmp/it/candump.err &
+# A receive buffer of 4 MiB: a candump descheduled for a while under emulation keeps every frame.
+candump -r 4194304 -L vcan0 vcan1 vcan2 >/tmp/it/candump.log 2>/tmp/it/candump.err &
 dump=$!
-$B/tcss-sim-axes --transport socketcan --iface vcan2 --duration-s 5 --priority 0 \
+# The axes computer runs until it is stopped after the firmware's last tick.
+$B/tcss-sim-axes --transport socketcan --iface vcan2 --duration-s 0 --priority 0 \
   --record /tmp/it/axes.csv >/tmp/it/axes.out 2>&1 &
 axes=$!
 $B/tcss-firmware --transport socketcan --duration-s 4.5 --priority 0 --no-mlock --quiet --no-sensors \
@@ -25,6 +27,7 @@ $B/tcss-sim-controller --transport socketcan --iface vcan1 --duration-s 2.5 --pr
   --record /tmp/it/ctl.csv >/tmp/it/ctl.out 2>&1
 ctl_rc=$?
 wait $fw; fw_rc=$?
+kill -TERM $axes 2>/dev/null
 wait $axes; axes_rc=$?
 sleep 0.3
 kill $dump; wait $dump 2>/dev/null
@@ -40,7 +43,8 @@ for arm in 0 1; do
   awk -F, -v a=$arm 'NR > 1 && $2 == a && $3 % 2 == 0 { $3 = ""; print }' /tmp/it/axes.csv >/tmp/it/fwd$arm
 done
 nsent=$(cat /tmp/it/sent0 /tmp/it/sent1 | wc -l)
-if cmp -s /tmp/it/sent0 /tmp/it/fwd0 && cmp -s /tmp/it/sent1 /tmp/it/fwd1 && [ "$nsent" -ge 1000 ]; then
+# 625 ticks of 4 ms, two arms: the controller catches up after a late wake-up, none skipped.
+if cmp -s /tmp/it/sent0 /tmp/it/fwd0 && cmp -s /tmp/it/sent1 /tmp/it/fwd1 && [ "$nsent" -eq 1250 ]; then
   tcss_result firmware.passthrough PASS "$nsent set points sent, all reached the axes computer unmodified and in order"
 else
   tcss_result firmware.passthrough FAIL "$nsent sent; forwarded $(cat /tmp/it/fwd0 /tmp/it/fwd1 | wc -l); first difference: $(cmp /tmp/it/sent0 /tmp/it/fwd0 2>&1 | head -c 200)"
