@@ -230,12 +230,16 @@ void ControlCycle::run_tick(const hal::TickInfo& tick, const hal::Clock& clock) 
   record_.bus[kAxes].crc_errors = fb.crc_errors;
   record_.bus[kAxes].counter_errors = fb.counter_errors;
   for (int bus = 0; bus < kBuses; ++bus) {
-    record_.bus[bus].dropped =
-        rx_drops_[bus].load(std::memory_order_relaxed) + (bus == kAxes ? tx_dropped_ : 0);
+    rx_drops_seen_[bus] = rx_drops_[bus].load(std::memory_order_relaxed);
+    record_.bus[bus].dropped = rx_drops_seen_[bus] + (bus == kAxes ? tx_dropped_ : 0);
   }
   if (sensing_ && ahead_ != nullptr && ahead_->sensed) {
     record_.bus[kSensor].dropped += ahead_->sensor_bus.dropped;
   }
+  // Set points beyond the per-tick queue (a tick after a stall longer than the queue) are not
+  // forwarded one by one, and requests beyond the protocol's queue are not answered.
+  record_.bus[kController].dropped +=
+      ctr.queue_overflows + controller_.protocol().counters().queue_overflows;
   for (int arm = 0; arm < 2; ++arm) {
     record_.reaction[arm] = sv.reaction[arm];
     record_.controller_state[arm] = static_cast<std::uint8_t>(sp.state(arm));

@@ -95,8 +95,10 @@ class ControlCycle {
   [[nodiscard]] std::uint64_t rx_drops(int bus) const noexcept {
     return rx_drops_[static_cast<std::size_t>(bus)].load(std::memory_order_relaxed);
   }
-  /// Set points that could not be sent (transmit queue full after the retry), so far.
-  [[nodiscard]] std::uint64_t tx_dropped() const noexcept { return tx_dropped_; }
+  /// The part of rx_drops(bus) that the last tick's record counts.
+  [[nodiscard]] std::uint64_t rx_drops_in_record(int bus) const noexcept {
+    return rx_drops_seen_[static_cast<std::size_t>(bus)];
+  }
 
   [[nodiscard]] const CycleRecord& last_record() const noexcept { return record_; }
   [[nodiscard]] const SafetySupervisor& supervisor() const noexcept { return supervisor_; }
@@ -156,6 +158,7 @@ class ControlCycle {
   std::array<drivers::JointSample, 2> last_sent_{};
   std::array<bool, 2> have_sent_{false, false};
   std::array<std::atomic<std::uint64_t>, kBuses> rx_drops_{};  // written by rx tasks
+  std::array<std::uint64_t, kBuses> rx_drops_seen_{};          // as of the last record
   std::uint64_t tx_dropped_ = 0;
   bool tx_failed_this_tick_ = false;
   CycleRecord record_{};

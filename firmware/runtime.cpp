@@ -289,7 +289,7 @@ int run_realtime(const RuntimeConfig& cfg, RuntimeResult& result, std::string& e
     result.bus[b] = last.bus[b];
     // The rx tasks are joined: what they dropped after the last tick counts too, and what
     // they received after it is still in the ring.
-    result.bus[b].dropped = cycle->rx_drops(b) + (b == kAxes ? cycle->tx_dropped() : 0);
+    result.bus[b].dropped += cycle->rx_drops(b) - cycle->rx_drops_in_record(b);
     result.unread[b] = (*rings)[b].size();
   }
   result.bus[kAxes].tx = axes_tx->stats().tx_frames;

@@ -32,8 +32,9 @@ struct StreamCounters {
 class JointStreamRx {
  public:
   /// Samples kept per arm between two clear_tick() calls: a tick after a long stall (the timer
-  /// skips ahead after 3 catch-up ticks) may take this many set points at once (128 ms).
-  static constexpr int kMaxPerTick = 32;
+  /// skips ahead after 3 catch-up ticks) may take this many set points at once (256 ms; a
+  /// stall of a few tens of ms is common on a shared machine, see docs/timing.md).
+  static constexpr int kMaxPerTick = 64;
 
   JointStreamRx(std::uint32_t id_left, std::uint32_t id_right, std::uint16_t data_id_left,
                 std::uint16_t data_id_right, StreamTimeouts timeouts = {}) noexcept;

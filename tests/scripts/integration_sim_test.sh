@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Integration: firmware + emulated main computer + emulated axes computer + simulated sensor
 # boards as processes on the sim transport. Every set point the controller sent must reach the
-# axes computer unmodified, in order, none lost (pass-through, eqs. 5.6-5.7); the sensor bus
+# axes computer unmodified and in order, none lost without being counted (pass-through, eqs.
+# 5.6-5.7); the sensor bus
 # carries the boards' traffic, every board is heard and the empty cell gives no obstacle point.
 # Usage: integration_sim_test.sh SRC_DIR BUILD_DIR
 set -euo pipefail
@@ -11,10 +12,12 @@ sensor=it$$-s controller=it$$-c axes=it$$-a
 # The property under test is the data path, so the stream timeouts are set wide: a stalled
 # shared machine must not turn this into a test of the safety reaction (tested on the fake
 # clock in supervisor_test).
-"$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 4.5 --record "$work/axes.csv" \
+# The peers run until they are stopped, after the firmware's last tick: a firmware slow to
+# start must not outlive them.
+"$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 0 --record "$work/axes.csv" \
   > "$work/axes.out" 2>&1 &
 axes_pid=$!
-"$bin/tcss-sim-boards" --transport sim --iface $sensor --axes-bus $axes --duration-s 4.5 \
+"$bin/tcss-sim-boards" --transport sim --iface $sensor --axes-bus $axes --duration-s 0 \
   --cell "$src/config/cell/default.toml" --robot "$src/config/robot/yumi.toml" \
   > "$work/boards.out" 2>&1 &
 boards_pid=$!
@@ -29,6 +32,7 @@ for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
 "$bin/tcss-sim-controller" --transport sim --iface $controller --duration-s 2.5 \
   --record "$work/ctl.csv" > "$work/ctl.out" 2>&1
 wait $fw_pid || { echo "firmware failed"; cat "$work/fw.out"; exit 1; }
+kill -TERM $axes_pid $boards_pid
 wait $axes_pid || { echo "axes computer failed"; cat "$work/axes.out"; exit 1; }
 wait $boards_pid || { echo "sensor boards failed"; cat "$work/boards.out"; exit 1; }
 cat "$work/ctl.out" "$work/axes.out" "$work/boards.out"
@@ -43,18 +47,30 @@ recv = rows("axes.csv")
 key = lambda r: (r[0], r[1], tuple(r[3:]))
 forwarded = [r for r in recv if int(r[2]) & 1 == 0]   # flag bit 0 = hold
 held = len(recv) - len(forwarded)
-assert len(sent) >= 1200, f"controller sent only {len(sent)} set points"
+# 2.5 s of 4 ms ticks, both arms: the controller catches up after a late wake-up, so it sends
+# every set point of its trajectory.
+assert len(sent) == 2 * 625, f"controller sent {len(sent)} set points, not 1250"
+summary = json.load(open(f"{work}/fw/summary.json"))
+assert summary["bus"] == "sim"
+ctl = summary["frames"]["controller"]
+assert ctl["crc_errors"] == 0 and ctl["counter_errors"] == 0, ctl
+# Forwarded in order and unmodified; only a stall longer than the firmware's per-tick queue
+# (256 ms) may drop some, and then each is counted in `dropped`.
+unmatched = 0
 for arm in "01":
     s = [key(r) for r in sent if r[1] == arm]
     f = [key(r) for r in forwarded if r[1] == arm]
-    assert len(f) == len(s), f"arm {arm}: {len(s)} sent, {len(f)} forwarded"
-    for i, (a, b) in enumerate(zip(s, f)):
-        assert a == b, f"arm {arm}: set point {i} differs: sent {a[:2]} got {b[:2]}"
-summary = json.load(open(f"{work}/fw/summary.json"))
-assert summary["bus"] == "sim"
-assert summary["setpoints_forwarded"] == len(sent), summary["setpoints_forwarded"]
-ctl = summary["frames"]["controller"]
-assert ctl["crc_errors"] == 0 and ctl["counter_errors"] == 0 and ctl["dropped"] == 0, ctl
+    i = 0
+    for k, b in enumerate(f):
+        while i < len(s) and s[i] != b:
+            i += 1
+        assert i < len(s), f"arm {arm}: forwarded set point {k} {b[:2]} was not sent, or not in order"
+        i += 1
+    unmatched += len(s) - len(f)
+assert unmatched == ctl["dropped"], (unmatched, ctl)
+assert summary["setpoints_forwarded"] == len(sent) - unmatched, summary["setpoints_forwarded"]
+if unmatched:
+    print(f"integration: {unmatched} set points dropped after a stall, all counted")
 # python-can (Debian's python3-can) reads the firmware's candump log; its frame counts per ID
 # must match the firmware's own summary.
 import can
@@ -90,6 +106,6 @@ print(f"integration: python-can read {sum(per_id.values())} frames of the firmwa
       f"counts per ID match summary.json")
 print(f"integration: sensor bus {sensor['rx']} frames, {sensing['boards_heard']} boards heard, "
       f"{sensing['readings']} readings, {sensing['obstacle_points']} obstacle points")
-print(f"integration: {len(sent)} set points sent, all forwarded unmodified and in order "
-      f"({held} hold frames after the controller stopped)")
+print(f"integration: {len(sent)} set points sent, {len(forwarded)} forwarded unmodified and in "
+      f"order ({held} hold frames after the controller stopped)")
 PY

@@ -206,6 +206,31 @@ TEST(JointStreamRx, CountsEveryKindOfBadFrameAndKeepsGoodOnes) {
   EXPECT_EQ(rx.state(1), LinkState::kWaitFirstFrame);
 }
 
+// A tick after a stall may take a burst of set points: 256 ms of them are queued in order,
+// the rest are counted as queue overflows and the newest still becomes latest().
+TEST(JointStreamRx, GivenABurstLongerThanTheQueueThenTheRestIsCountedAndLatestIsTheNewest) {
+  controller::ControllerLink link;
+  auto& rx = link.setpoints();
+  constexpr int kBurst = JointStreamRx::kMaxPerTick + 6;
+  static_assert(JointStreamRx::kMaxPerTick * 4 >= 256, "256 ms of 4 ms set points per tick");
+  JointSample s = sample(0, 0.1);
+  for (int i = 0; i < kBurst; ++i) {
+    s.counter = static_cast<std::uint8_t>(i);
+    s.seq = static_cast<std::uint32_t>(i);
+    CanFrame f = frame(controller::kSetpointLeftId, controller::kSetpointLeftDataId, s);
+    f.t_rx_ns = 1000 * (i + 1);
+    EXPECT_TRUE(link.on_frame(f));
+  }
+  EXPECT_EQ(rx.pending(0), JointStreamRx::kMaxPerTick);
+  for (int i = 0; i < rx.pending(0); ++i)
+    EXPECT_EQ(rx.sample(0, i).seq, static_cast<std::uint32_t>(i));
+  EXPECT_EQ(rx.counters().queue_overflows, 6u);
+  EXPECT_EQ(rx.counters().rx_valid, static_cast<std::uint64_t>(kBurst));
+  EXPECT_EQ(rx.latest(0).seq, static_cast<std::uint32_t>(kBurst - 1));
+  rx.clear_tick();
+  EXPECT_EQ(rx.pending(0), 0);
+}
+
 TEST(AxesLink, SetpointCountersAdvancePerArm) {
   axes::AxesLink link;
   JointSample s = sample(5, 0.0);

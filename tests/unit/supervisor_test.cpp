@@ -90,6 +90,23 @@ TEST(Supervisor, GivenThreeMissingCyclesThenControllerLostLatched) {
   }
 }
 
+TEST(Supervisor, GivenABurstOfSetPointsLongerThanTheQueueThenEachOneBeyondIsCountedAsDropped) {
+  // A main computer that catches up after a stall: 70 set points per arm in one tick. The
+  // firmware forwards the first 64 of each arm in order (eqs. 5.6-5.7) and counts the rest.
+  auto rig = running_rig();
+  const auto before = rig->cycle.last_record().bus[1].dropped;
+  rig->clock.set_ns(rig->timer.due_ns(rig->timer.stats().ticks) - 2'000'000);
+  for (int k = 0; k < 70; ++k) {
+    rig->main_computer.step(rig->seq, rig->seq * 0.004, *rig->mc_bus);
+    ++rig->seq;
+  }
+  rig->controller_silent = true;
+  const auto r = rig->step();
+  EXPECT_EQ(r.reaction[0], Reaction::kPassThrough);
+  EXPECT_EQ(r.setpoints_forwarded, 2 * tcss::drivers::JointStreamRx::kMaxPerTick);
+  EXPECT_EQ(r.bus[1].dropped - before, 2u * (70 - tcss::drivers::JointStreamRx::kMaxPerTick));
+}
+
 TEST(Supervisor, GivenAxesFeedbackStopsThenAxesLostAndHold) {
   auto rig = running_rig();
   rig->axes_silent = true;
