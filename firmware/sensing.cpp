@@ -51,7 +51,13 @@ void SensingStage::process(const ir::IrBoardsRx& rx, const LinkFrames& T,
                            const std::array<control::ArmKinematics, control::kArms>& arms,
                            std::int64_t t_tick_ns, ObstacleSet& out) noexcept {
   start_set(t_tick_ns, out);
-  for (int i = 0; i < rx.readings(); ++i) {
+  process_range(rx, 0, rx.readings(), T, arms, out);
+}
+
+void SensingStage::process_range(const ir::IrBoardsRx& rx, int first, int last, const LinkFrames& T,
+                                 const std::array<control::ArmKinematics, control::kArms>& arms,
+                                 ObstacleSet& out) noexcept {
+  for (int i = first; i < last; ++i) {
     const ir::TimedReading& tr = rx.reading(i);
     ++out.readings;
     const SpotRef ref = map_[tr.board][tr.r.spot & 15];

@@ -79,6 +79,13 @@ class SensingStage {
                const std::array<control::ArmKinematics, control::kArms>& arms,
                std::int64_t t_tick_ns, ObstacleSet& out) noexcept;
 
+  /// @rt_safe Adds readings [first, last) of `rx` to `out` (started by start_set()), with both
+  /// arms at the pose of `T` and `arms`: the pose measured when those readings arrived.
+  void process_range(const drivers::ir_board::IrBoardsRx& rx, int first, int last,
+                     const LinkFrames& T,
+                     const std::array<control::ArmKinematics, control::kArms>& arms,
+                     ObstacleSet& out) noexcept;
+
   /// @rt_safe Starts `out` as the empty set of tick t_tick_ns (process() does this first).
   void start_set(std::int64_t t_tick_ns, ObstacleSet& out) noexcept;
 

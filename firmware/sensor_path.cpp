@@ -63,27 +63,36 @@ void SensorPath::run(std::int64_t t_due_ns, const drivers::JointStreamRx& feedba
     }
     arm_state_[static_cast<std::size_t>(a)] = any ? worst : LinkState::kOperational;
   }
-  // The measured pose: the axes computer's newest feedback of each arm.
-  have_pose_ = feedback.has_latest(0) && feedback.has_latest(1);
+  // The measured poses: the axes computer's feedback of each arm, with its receive times.
+  record_poses(feedback);
+  have_pose_ = poses_[0] > 0 && poses_[1] > 0;
+  pose_groups_ = 0;
   if (have_pose_) {
-    for (int a = 0; a < control::kArms; ++a) {
-      const drivers::JointSample& s = feedback.latest(a);
-      for (int j = 0; j < control::kJoints; ++j) {
-        q_[static_cast<std::size_t>(a)](j) = s.q_rad(j);
-        qdot_[static_cast<std::size_t>(a)](j) = s.qdot_rad_s(j);
+    // Each reading at the pose of its arrival (the boards measured it then), both arms, for
+    // eq. (5.23) and the known-obstacle filter. Readings arrive in order, so those sharing a
+    // pose form runs; each run is placed with one kinematics pass per arm that changed.
+    stage_.start_set(t_due_ns, set_);
+    const int n = rx_.readings();
+    int first = 0;
+    while (first < n) {
+      const std::int64_t t = rx_.reading(first).t_rx_ns;
+      const std::uint64_t p0 = pose_at(0, t);
+      const std::uint64_t p1 = pose_at(1, t);
+      int last = first + 1;
+      while (last < n) {
+        const std::int64_t tl = rx_.reading(last).t_rx_ns;
+        if (pose_at(0, tl) != p0 || pose_at(1, tl) != p1) break;
+        ++last;
       }
+      place_arm(0, p0);
+      place_arm(1, p1);
+      stage_.process_range(rx_, first, last, frames_, kin_, set_);
+      ++pose_groups_;
+      first = last;
     }
-    // One pass over each arm's joints gives its link segments (for the known-obstacle filter)
-    // and its link frames (for placing the spots); nothing here reads Jacobians.
-    for (int a = 0; a < control::kArms; ++a) {
-      const auto ua = static_cast<std::size_t>(a);
-      if (control::compute_arm_kinematics(model_.arms[ua], q_[ua], qdot_[ua], kin_[ua],
-                                          control::KinematicsParts::kGeometry, &frames_[ua]) ==
-          control::KinematicsStatus::kNonFiniteInput) {
-        (void)control::compute_link_frames(model_.arms[ua], q_[ua], frames_[ua]);
-      }
-    }
-    stage_.process(rx_, frames_, kin_, t_due_ns, set_);
+    // Between ticks the kinematics show the newest measured pose (arm_kinematics()).
+    place_arm(0, poses_[0] - 1);
+    place_arm(1, poses_[1] - 1);
   } else {
     // Without a measured pose no reading can be placed in the world (eq. 5.23).
     const std::uint16_t n = static_cast<std::uint16_t>(rx_.readings());
@@ -92,6 +101,56 @@ void SensorPath::run(std::int64_t t_due_ns, const drivers::JointStreamRx& feedba
   }
   add_camera_points(t_due_ns);
   rx_.clear_tick();
+}
+
+void SensorPath::record_poses(const drivers::JointStreamRx& feedback) noexcept {
+  for (int a = 0; a < control::kArms; ++a) {
+    const auto ua = static_cast<std::size_t>(a);
+    auto push = [&](std::int64_t t, const drivers::JointSample& s) {
+      history_[ua][static_cast<std::size_t>(poses_[ua] % kPoseHistory)] = TimedPose{t, s};
+      ++poses_[ua];
+    };
+    const int n = feedback.pending(a);
+    for (int i = 0; i < n; ++i)
+      push(feedback.sample_t_rx_ns(a, i), feedback.sample(a, i));
+    // Samples beyond the per-tick queue: the newest still counts.
+    if (feedback.has_latest(a) &&
+        (n == 0 ? poses_[ua] == 0
+                : feedback.latest_t_rx_ns(a) != feedback.sample_t_rx_ns(a, n - 1))) {
+      push(feedback.latest_t_rx_ns(a), feedback.latest(a));
+    }
+  }
+}
+
+std::uint64_t SensorPath::pose_at(int arm, std::int64_t t_ns) const noexcept {
+  const auto ua = static_cast<std::size_t>(arm);
+  const std::uint64_t end = poses_[ua];
+  const std::uint64_t begin = end > kPoseHistory ? end - kPoseHistory : 0;
+  for (std::uint64_t i = end; i > begin + 1; --i) {
+    if (history_[ua][static_cast<std::size_t>((i - 1) % kPoseHistory)].t_rx_ns <= t_ns) {
+      return i - 1;
+    }
+  }
+  return begin;  // the oldest kept (also when it was received after t_ns)
+}
+
+void SensorPath::place_arm(int arm, std::uint64_t idx) noexcept {
+  const auto ua = static_cast<std::size_t>(arm);
+  if (have_placed_[ua] && placed_[ua] == idx) return;
+  const drivers::JointSample& s = history_[ua][static_cast<std::size_t>(idx % kPoseHistory)].s;
+  for (int j = 0; j < control::kJoints; ++j) {
+    q_[ua](j) = s.q_rad(j);
+    qdot_[ua](j) = s.qdot_rad_s(j);
+  }
+  // One pass over the arm's joints gives its link segments (for the known-obstacle filter) and
+  // its link frames (for placing the spots); nothing here reads Jacobians.
+  if (control::compute_arm_kinematics(model_.arms[ua], q_[ua], qdot_[ua], kin_[ua],
+                                      control::KinematicsParts::kGeometry,
+                                      &frames_[ua]) == control::KinematicsStatus::kNonFiniteInput) {
+    (void)control::compute_link_frames(model_.arms[ua], q_[ua], frames_[ua]);
+  }
+  placed_[ua] = idx;
+  have_placed_[ua] = true;
 }
 
 void SensorPath::add_camera_points(std::int64_t t_due_ns) noexcept {

@@ -2,10 +2,12 @@
 // boards' receiver (drivers/ir_board/ir_boards_rx.hpp), the sensing stage (firmware/sensing.hpp)
 // and the depth-camera input, and turns each tick's readings into the tick's ObstacleSet using
 // the arms' measured pose (forward kinematics of both arms from the axes feedback, 0x090/0x091).
+// Each reading is placed with the pose measured when it arrived: the newest feedback of each
+// arm received at or before the reading (docs/sensor-model.md, "The pose of a reading").
 //
 // It runs inside the control task, right after the links phase, rather than as a task of its
 // own: the tick then stays a pure function of the frames assigned to it (inputs by timestamp),
-// the obstacle set always belongs to the same measured pose that the control law uses, and no
+// the obstacle set is built from the same feedback frames that the control law sees, and no
 // ring hop adds a tick of latency. Its cost is bounded (at most IrBoardsRx::kMaxReadingsPerTick
 // readings, each a fixed number of GJK queries) and measured in tests/bench. ObstacleRing
 // (firmware/sensing.hpp) stays declared for a build that moves it to a task of its own.
@@ -68,6 +70,12 @@ class SensorPath {
     return kin_;
   }
   [[nodiscard]] bool have_pose() const noexcept { return have_pose_; }
+  /// Measured poses kept per arm for placing readings at the pose of their arrival: 256 ms of
+  /// feedback at one sample per 4 ms tick. A reading older than all of them takes the oldest.
+  static constexpr int kPoseHistory = 64;
+  /// Groups of readings this tick that took a pose of their own (kinematics computed once per
+  /// group; 1 or 2 in a normal tick, more after a stall).
+  [[nodiscard]] int pose_groups() const noexcept { return pose_groups_; }
   /// The worst link state of the boards on `arm` (kOperational when all talk).
   [[nodiscard]] drivers::LinkState arm_state(int arm) const noexcept { return arm_state_[arm]; }
   [[nodiscard]] const drivers::ir_board::IrBoardsRx& boards() const noexcept { return rx_; }
@@ -83,6 +91,17 @@ class SensorPath {
 
  private:
   void add_camera_points(std::int64_t t_due_ns) noexcept;
+  /// Appends this tick's feedback samples of each arm to the pose history.
+  void record_poses(const drivers::JointStreamRx& feedback) noexcept;
+  /// The absolute index of the newest pose of `arm` received at or before t_ns.
+  [[nodiscard]] std::uint64_t pose_at(int arm, std::int64_t t_ns) const noexcept;
+  /// Makes kin_[arm], frames_[arm], q_[arm] and qdot_[arm] those of pose `idx` of `arm`.
+  void place_arm(int arm, std::uint64_t idx) noexcept;
+
+  struct TimedPose {
+    std::int64_t t_rx_ns = 0;
+    drivers::JointSample s{};
+  };
 
   control::RobotModel model_;
   SensingStage stage_;
@@ -100,6 +119,13 @@ class SensorPath {
   ObstacleSet set_{};
   bool started_ = false;
   bool have_pose_ = false;
+  /// Per arm: the last kPoseHistory measured poses, pose i (absolute) at i % kPoseHistory;
+  /// poses_[a] of them received so far; placed_[a] the one kin_[a] is computed at (or none).
+  std::array<std::array<TimedPose, kPoseHistory>, control::kArms> history_{};
+  std::array<std::uint64_t, control::kArms> poses_{};
+  std::array<std::uint64_t, control::kArms> placed_{};
+  std::array<bool, control::kArms> have_placed_{};
+  int pose_groups_ = 0;
 };
 
 }  // namespace tcss::firmware

@@ -48,8 +48,10 @@ CodecStatus JointStreamRx::on_frame(const hal::CanFrame& f) noexcept {
   ++counters_.rx_valid;
   monitors_[arm].on_frame(f.t_rx_ns);
   latest_[arm] = s;
+  latest_t_rx_[arm] = f.t_rx_ns;
   has_latest_[arm] = true;
   if (count_[arm] < kMaxPerTick) {
+    queue_t_rx_[arm][count_[arm]] = f.t_rx_ns;
     queue_[arm][count_[arm]++] = s;
   } else {
     ++counters_.queue_overflows;

@@ -57,9 +57,15 @@ class JointStreamRx {
   /// Samples queued for `arm` since the last clear_tick(), oldest first.
   [[nodiscard]] int pending(int arm) const noexcept { return count_[arm]; }
   [[nodiscard]] const JointSample& sample(int arm, int i) const noexcept { return queue_[arm][i]; }
+  /// The receive time of sample(arm, i).
+  [[nodiscard]] std::int64_t sample_t_rx_ns(int arm, int i) const noexcept {
+    return queue_t_rx_[arm][i];
+  }
   /// The newest valid sample of `arm` ever received (valid once has_latest(arm)).
   [[nodiscard]] const JointSample& latest(int arm) const noexcept { return latest_[arm]; }
   [[nodiscard]] bool has_latest(int arm) const noexcept { return has_latest_[arm]; }
+  /// The receive time of latest(arm).
+  [[nodiscard]] std::int64_t latest_t_rx_ns(int arm) const noexcept { return latest_t_rx_[arm]; }
   /// @rt_safe Empties the per-tick queues (call at the end of each tick).
   void clear_tick() noexcept { count_ = {0, 0}; }
 
@@ -74,8 +80,10 @@ class JointStreamRx {
   std::array<StreamMonitor, kStreamArms> monitors_;
   std::array<E2eCounterCheck, kStreamArms> counter_checks_{};
   std::array<std::array<JointSample, kMaxPerTick>, kStreamArms> queue_{};
+  std::array<std::array<std::int64_t, kMaxPerTick>, kStreamArms> queue_t_rx_{};
   std::array<int, kStreamArms> count_{0, 0};
   std::array<JointSample, kStreamArms> latest_{};
+  std::array<std::int64_t, kStreamArms> latest_t_rx_{};
   std::array<bool, kStreamArms> has_latest_{false, false};
   StreamCounters counters_{};
 };

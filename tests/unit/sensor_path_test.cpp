@@ -5,6 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "drivers/axes/axes_link.hpp"
 #include "sensing_rig.hpp"
 
 namespace {
@@ -174,6 +179,122 @@ TEST(SensorPath, DepthCameraSkeletonPointsReachTheObstacleSet) {
   for (int i = 0; i < 14; ++i)
     r->step();
   EXPECT_EQ(r->rig.cycle.obstacles().camera_points, 3u);
+}
+
+// Each reading is placed with the pose measured when it arrived. The boards measure the walls
+// of a room around the robot (walls the firmware does not know of, so every hit is a point)
+// for 60 ms at pose A, then the left arm swings 0.3 rad and they measure 60 ms at pose B. The
+// feedback of each pose arrives before the readings taken at it. One tick takes all of it, as
+// after a stall: every point lies on a wall. Placed with the newest pose, the readings taken at
+// A lie up to tens of centimetres off it.
+TEST(SensorPath, GivenReadingsFromTwoPosesInOneTickThenEachIsPlacedWithThePoseOfItsArrival) {
+  using namespace tcss;
+  control::RobotModel model;
+  control::WorkCellConfig cell;
+  const std::string src = TCSS_SOURCE_DIR;
+  ASSERT_TRUE(control::load_robot_model_file(src + "/config/robot/yumi.toml", model).ok());
+  ASSERT_TRUE(control::load_work_cell_file(src + "/config/cell/default.toml", cell).ok());
+  control::apply_robot_base(cell.T_world_robot, model);
+  firmware::SensingConfig sc;
+  sc.enabled = true;
+  sc.robot = model;
+  sc.cell = cell.cell;
+  sc.filter_tolerance_m = cell.filter_tolerance_m;
+  firmware::SensorPath path(sc);
+  sim::WorldState world{};
+  sim::add_cell_fixtures(cell, world);
+  // The room: walls 0.6 m from the robot on four sides and a ceiling 0.9 m up.
+  const auto wall = [&](const sim::Vec3& c, const sim::Vec3& half) {
+    sim::Box b;
+    b.T_world_box.translation() = c;
+    b.half_extents_m = half;
+    world.boxes[static_cast<std::size_t>(world.box_count++)] = b;
+  };
+  wall({0.65, 0.0, 0.5}, {0.05, 1.0, 1.0});
+  wall({-0.65, 0.0, 0.5}, {0.05, 1.0, 1.0});
+  wall({0.0, 0.65, 0.5}, {1.0, 0.05, 1.0});
+  wall({0.0, -0.65, 0.5}, {1.0, 0.05, 1.0});
+  wall({0.0, 0.0, 0.95}, {1.0, 1.0, 0.05});
+  const int first_wall = world.box_count - 5;
+  const auto wall_distance = [&](const control::Vec3& p) {
+    double d = 1e9;
+    for (int i = first_wall; i < world.box_count; ++i) {
+      const sim::Box& b = world.boxes[static_cast<std::size_t>(i)];
+      const sim::Vec3 l = b.T_world_box.inverse() * p;
+      const sim::Vec3 out = (l.cwiseAbs() - b.half_extents_m).cwiseMax(0.0);
+      const double inside = (l.cwiseAbs() - b.half_extents_m).maxCoeff();
+      d = std::min(d, out.norm() > 0 ? out.norm() : std::abs(inside));
+    }
+    return d;
+  };
+  sim::SpotModelParams params;
+  params.sigma_base_mm = 0.0;  // exact readings: 1 mm quantisation only
+  params.sigma_rel = 0.0;
+  sim::SimulatedBoards boards(model, params, 3);
+  boards.set_measuring(true);
+  hal::FakeClock clock{1'000'000'000};
+  hal::MemoryCanHub hub{"sensor", clock};
+  hal::MemoryCanBus* boards_bus = hub.attach();
+  hal::MemoryCanBus* fw_bus = hub.attach();
+  drivers::axes::AxesLink axes;
+  std::array<std::uint8_t, 2> counter{0, 0};
+  const auto feedback = [&](const std::array<control::JointVec, 2>& q) {
+    for (int a = 0; a < 2; ++a) {
+      double qq[7], qd[7] = {0, 0, 0, 0, 0, 0, 0};
+      for (int j = 0; j < 7; ++j)
+        qq[j] = q[static_cast<std::size_t>(a)](j);
+      drivers::JointSample js;
+      ASSERT_EQ(drivers::make_joint_sample(qq, qd, 0, 0, js), drivers::CodecStatus::kOk);
+      js.counter = counter[static_cast<std::size_t>(a)]++;
+      hal::CanFrame f;
+      ASSERT_EQ(
+          drivers::encode_joint_frame(
+              a == 0 ? drivers::axes::kFeedbackLeftId : drivers::axes::kFeedbackRightId,
+              a == 0 ? drivers::axes::kFeedbackLeftDataId : drivers::axes::kFeedbackRightDataId, js,
+              f),
+          drivers::CodecStatus::kOk);
+      f.t_rx_ns = clock.now_ns();
+      ASSERT_TRUE(axes.on_frame(f));
+    }
+  };
+  std::array<control::JointVec, 2> pose_a{};
+  pose_a[0] << 0.0, -1.0, -1.2, 0.4, 0.0, 0.6, 0.0;
+  pose_a[1] << 0.0, -1.0, 1.2, 0.4, 0.0, 0.6, 0.0;
+  std::array<control::JointVec, 2> pose_b = pose_a;
+  pose_b[0](0) += 0.3;
+  pose_b[0](1) += 0.3;
+  const auto measure = [&](const std::array<control::JointVec, 2>& q, std::int64_t from_ns) {
+    for (std::int64_t t = from_ns; t < from_ns + 60'000'000; t += 2'000'000) {
+      clock.set_ns(t);
+      (void)boards.step(t, q, world, *boards_bus);
+    }
+  };
+  const std::int64_t t0 = clock.now_ns();
+  feedback(pose_a);
+  measure(pose_a, t0 + 1'000'000);
+  clock.set_ns(t0 + 61'000'000);
+  feedback(pose_b);
+  measure(pose_b, t0 + 62'000'000);
+  hal::CanFrame f;
+  while (fw_bus->try_receive(f) == hal::IoResult::kOk)
+    (void)path.on_frame(f);
+  path.run(t0 + 124'000'000, axes.feedback());
+  const firmware::ObstacleSet& set = path.obstacles();
+  int at_a = 0, at_b = 0;
+  double worst = 0.0;
+  for (int i = 0; i < set.count; ++i) {
+    const auto& p = set.points[static_cast<std::size_t>(i)];
+    (p.t_rx_ns < t0 + 61'000'000 ? at_a : at_b) += p.arm == 0 ? 1 : 0;
+    worst = std::max(worst, wall_distance(p.r_o_m));
+  }
+  EXPECT_GE(path.pose_groups(), 2);
+  EXPECT_GT(at_a, 5);  // the left arm's spots saw the walls at both poses
+  EXPECT_GT(at_b, 5);
+  EXPECT_LT(worst, 0.003) << set.count << " points";
+  std::printf(
+      "two poses in one tick: %d points (%d and %d of the left arm at A and B), %d pose "
+      "groups, worst %.1f mm off a wall\n",
+      set.count, at_a, at_b, path.pose_groups(), worst * 1e3);
 }
 
 TEST(SensorPath, WithoutSensingAttachedTheSensorBusIsUnknownAndNothingIsSupervised) {
