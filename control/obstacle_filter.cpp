@@ -79,6 +79,12 @@ bool heads_into(const Vec3& spot, const Vec3& dir, const Vec3& core_nearest,
 /// verdict GJK gives there, for a fraction of the cost.
 constexpr double kGjkShellMetres = 1e-3;
 
+/// classify_beam: how near the other arm or a fixture a spot must be to count as covered by it.
+/// It stands for the pose's uncertainty at the spot (the feedback's age, a few ms at up to about
+/// 1.5 m/s there), not for the filter's tolerance: a spot this near a body is blind to a hand
+/// nearer than 8 cm (docs/sensor-model.md).
+constexpr double kCoverMarginMetres = 0.01;
+
 // libccd's GJK: does the probe (support function probe_support) meet the body?
 bool gjk_intersect(const void* probe, ccd_support_fn probe_support, const void* body,
                    ccd_support_fn support) noexcept {
@@ -142,10 +148,11 @@ PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m, int spot_arm,
   for (int a = 0; a < kArms; ++a) {
     for (const LinkSegment& l : arms[static_cast<std::size_t>(a)].links) {
       const Vec3 nearest = closest_on_segment(spot_m, l.r_start_m, l.r_end_m);
-      // A body of the other arm within the tolerance of the spot covers it (or may, given the
-      // pose's uncertainty), whichever way the beam looks. Without this the verdict flipped on
-      // a tenth of a millimetre where the spot met that arm's surface.
-      if (a != spot_arm && (spot_m - nearest).norm() <= l.radius_m + probe.r) {
+      // A body of the other arm that contains the spot, or comes within kCoverMarginMetres of
+      // it, covers it (or may, given the pose's uncertainty), whichever way the beam looks.
+      // Without this the verdict flipped on a tenth of a millimetre where the spot met that
+      // arm's surface.
+      if (a != spot_arm && (spot_m - nearest).norm() <= l.radius_m + kCoverMarginMetres) {
         return PointVerdict::kOwnArm;
       }
       if (!heads_into(spot_m, dir, nearest, l.radius_m)) continue;
@@ -160,8 +167,8 @@ PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m, int spot_arm,
     const FixtureBox& box = cell.boxes[static_cast<std::size_t>(i)];
     const Vec3 local = box.T_world_box.inverse() * spot_m;
     const Vec3 nearest = box.T_world_box * nearest_on_box_local(box, local);
-    // A fixture within the tolerance of the spot covers it, as the other arm does.
-    if ((spot_m - nearest).norm() <= probe.r) return PointVerdict::kFixture;
+    // A fixture that contains the spot, or comes within kCoverMarginMetres of it, covers it.
+    if ((spot_m - nearest).norm() <= kCoverMarginMetres) return PointVerdict::kFixture;
     if (!heads_into(spot_m, dir, nearest, 0.0)) continue;
     const double bound = box.half_extents_m.norm() + half;
     if ((mid - box.T_world_box.translation()).squaredNorm() > bound * bound) continue;

@@ -50,8 +50,8 @@ enum class PointVerdict : std::uint8_t {
 /// blocked there by the other arm, another link or a fixture. Bodies of the spot's own arm
 /// (`spot_arm`) that contain the spot (the shell it is mounted on, a neighbour's capsule at a
 /// joint) cannot block its beam and are not considered, as the simulated boards do. A body of
-/// the other arm or a fixture within `tolerance_m` of the spot covers it and explains the
-/// reading whichever way the beam looks.
+/// the other arm or a fixture that contains the spot, or comes within 1 cm of it (the pose's
+/// uncertainty), covers it and explains the reading whichever way the beam looks.
 [[nodiscard]] PointVerdict classify_beam(const Vec3& spot_m, const Vec3& end_m, int spot_arm,
                                          const std::array<ArmKinematics, kArms>& arms,
                                          const WorkCell& cell, double tolerance_m) noexcept;

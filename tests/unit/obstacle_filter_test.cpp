@@ -180,14 +180,15 @@ TEST_F(Filter, ATooCloseBeamIgnoresTheShellItIsMountedOn) {
 
 // A spot that the other arm (or a fixture) covers: the simulated boards read "too close" when
 // the beam starts inside that body, and the measured pose may put the spot a little inside or
-// outside its surface. Within the tolerance of such a body the reading is explained whichever
-// way the beam looks; farther out, a beam looking away is not blocked by it.
+// outside its surface. Within 1 cm of such a body (the pose's uncertainty, not the filter's
+// tolerance) the reading is explained whichever way the beam looks; farther out, a beam looking
+// away is not blocked by it.
 TEST_F(Filter, ATooCloseSpotCoveredByTheOtherArmOrAFixtureIsExplained) {
   const LinkSegment& l = arms[1].links[3];
   const Vec3 mid = 0.5 * (l.r_start_m + l.r_end_m);
   const Vec3 n = (l.r_end_m - l.r_start_m).unitOrthogonal();
   const double tol = 0.03;
-  for (const double off : {-0.02, -0.001, 0.0, 0.001, 0.01, 0.029}) {
+  for (const double off : {-0.02, -0.001, 0.0, 0.001, 0.005, 0.0099}) {
     const Vec3 spot = mid + (l.radius_m + off) * n;
     ASSERT_LT(std::abs(exact_arm_distance(spot) - off), 1e-9) << off;
     // On the left arm, looking straight away from the right arm's link 3.
@@ -201,23 +202,26 @@ TEST_F(Filter, ATooCloseSpotCoveredByTheOtherArmOrAFixtureIsExplained) {
           << off;
     }
   }
-  // Four centimetres off the other arm and looking away: not covered, the reading is kept.
-  const Vec3 far = mid + (l.radius_m + 0.04) * n;
-  ASSERT_GT(exact_arm_distance(far), tol);
-  EXPECT_EQ(classify_beam(far, far + 0.08 * n, 0, arms, cell, tol), PointVerdict::kUnknownObstacle);
-  // A spot just inside the table, or 2 cm above it, looking up: covered by the fixture.
-  for (const double z : {-0.035, -0.01}) {
+  // 1.5 and 2.5 cm off the other arm (within the filter's tolerance) and looking away: not
+  // covered, the reading is kept.
+  for (const double off : {0.015, 0.025}) {
+    const Vec3 out = mid + (l.radius_m + off) * n;
+    EXPECT_EQ(classify_beam(out, out + 0.08 * n, 0, arms, cell, tol),
+              PointVerdict::kUnknownObstacle)
+        << off;
+  }
+  // A spot just inside the table, or 5 mm above it, looking up: covered by the fixture.
+  for (const double z : {-0.035, -0.025}) {
     const Vec3 spot(0.45, 0.4, z);
     EXPECT_EQ(classify_beam(spot, spot + Vec3(0, 0, 0.08), 0, arms, cell, tol),
               PointVerdict::kFixture)
         << z;
   }
-  // 4 cm above it, looking up: not covered.
-  const Vec3 up(0.45, 0.4, -0.03 + 0.04);
-  if (exact_arm_distance(up) > 0.15) {
-    EXPECT_EQ(classify_beam(up, up + Vec3(0, 0, 0.08), 0, arms, cell, tol),
-              PointVerdict::kUnknownObstacle);
-  }
+  // 2 cm above it, looking up: not covered, a hand there is kept.
+  const Vec3 up(0.45, 0.4, -0.03 + 0.02);
+  ASSERT_GT(exact_arm_distance(up), 0.15);
+  EXPECT_EQ(classify_beam(up, up + Vec3(0, 0, 0.08), 0, arms, cell, tol),
+            PointVerdict::kUnknownObstacle);
 }
 
 TEST_F(Filter, ClassifyingAllocatesNothing) {
