@@ -74,15 +74,20 @@ void SensorPath::run(std::int64_t t_due_ns, const drivers::JointStreamRx& feedba
     stage_.start_set(t_due_ns, set_);
     const int n = rx_.readings();
     int first = 0;
+    std::array<std::uint64_t, control::kArms> at{};
+    if (n > 0) {
+      at[0] = pose_at(0, rx_.reading(0).t_rx_ns);
+      at[1] = pose_at(1, rx_.reading(0).t_rx_ns);
+    }
     while (first < n) {
-      const std::int64_t t = rx_.reading(first).t_rx_ns;
-      const std::uint64_t p0 = pose_at(0, t);
-      const std::uint64_t p1 = pose_at(1, t);
+      const std::uint64_t p0 = at[0];
+      const std::uint64_t p1 = at[1];
       int last = first + 1;
-      while (last < n) {
+      for (; last < n; ++last) {
         const std::int64_t tl = rx_.reading(last).t_rx_ns;
-        if (pose_at(0, tl) != p0 || pose_at(1, tl) != p1) break;
-        ++last;
+        at[0] = next_pose(0, p0, tl);
+        at[1] = next_pose(1, p1, tl);
+        if (at[0] != p0 || at[1] != p1) break;
       }
       place_arm(0, p0);
       place_arm(1, p1);
@@ -113,10 +118,9 @@ void SensorPath::record_poses(const drivers::JointStreamRx& feedback) noexcept {
     const int n = feedback.pending(a);
     for (int i = 0; i < n; ++i)
       push(feedback.sample_t_rx_ns(a, i), feedback.sample(a, i));
-    // Samples beyond the per-tick queue: the newest still counts.
-    if (feedback.has_latest(a) &&
-        (n == 0 ? poses_[ua] == 0
-                : feedback.latest_t_rx_ns(a) != feedback.sample_t_rx_ns(a, n - 1))) {
+    // Samples beyond the per-tick queue: the newest still counts (the ones between it and the
+    // last queued are not kept). A path started after the stream: its newest sample.
+    if (feedback.has_latest(a) && (feedback.overflowed(a) || poses_[ua] == 0)) {
       push(feedback.latest_t_rx_ns(a), feedback.latest(a));
     }
   }
@@ -132,6 +136,20 @@ std::uint64_t SensorPath::pose_at(int arm, std::int64_t t_ns) const noexcept {
     }
   }
   return begin;  // the oldest kept (also when it was received after t_ns)
+}
+
+std::uint64_t SensorPath::next_pose(int arm, std::uint64_t from, std::int64_t t_ns) const noexcept {
+  const auto ua = static_cast<std::size_t>(arm);
+  const auto t_of = [&](std::uint64_t i) {
+    return history_[ua][static_cast<std::size_t>(i % kPoseHistory)].t_rx_ns;
+  };
+  // Readings come in order: the pose of the next one is `from` or a later one. One that came
+  // out of order (another interface's clock in a log) gets the full search.
+  if (t_of(from) > t_ns) return pose_at(arm, t_ns);
+  std::uint64_t i = from;
+  while (i + 1 < poses_[ua] && t_of(i + 1) <= t_ns)
+    ++i;
+  return i;
 }
 
 void SensorPath::place_arm(int arm, std::uint64_t idx) noexcept {

@@ -9,8 +9,10 @@
 // own: the tick then stays a pure function of the frames assigned to it (inputs by timestamp),
 // the obstacle set is built from the same feedback frames that the control law sees, and no
 // ring hop adds a tick of latency. Its cost is bounded (at most IrBoardsRx::kMaxReadingsPerTick
-// readings, each a fixed number of GJK queries) and measured in tests/bench. ObstacleRing
-// (firmware/sensing.hpp) stays declared for a build that moves it to a task of its own.
+// readings, each a fixed number of GJK queries, and one kinematics pass per arm for each run of
+// readings that share a pose, at most kPoseHistory + 1 per arm) and measured in tests/bench.
+// ObstacleRing (firmware/sensing.hpp) stays declared for a build that moves it to a task of its
+// own.
 //
 // Created at init (may allocate); every per-tick member is @rt_safe.
 #pragma once
@@ -63,7 +65,7 @@ class SensorPath {
   void stamp_publish(std::int64_t t_ns) noexcept { set_.t_publish_ns = t_ns; }
   /// The tick's obstacle set (valid after run()).
   [[nodiscard]] const ObstacleSet& obstacles() const noexcept { return set_; }
-  /// The arms' kinematics at the measured pose used for the set (valid when have_pose()): link
+  /// The arms' kinematics at their newest measured pose (valid when have_pose()): link
   /// segments and TCP pose only (control::KinematicsParts::kGeometry).
   [[nodiscard]] const std::array<control::ArmKinematics, control::kArms>& arm_kinematics()
       const noexcept {
@@ -73,8 +75,9 @@ class SensorPath {
   /// Measured poses kept per arm for placing readings at the pose of their arrival: 256 ms of
   /// feedback at one sample per 4 ms tick. A reading older than all of them takes the oldest.
   static constexpr int kPoseHistory = 64;
-  /// Groups of readings this tick that took a pose of their own (kinematics computed once per
-  /// group; 1 or 2 in a normal tick, more after a stall).
+  /// Runs of readings this tick that took a pose of their own (kinematics computed once per
+  /// run for each arm whose pose changed; a few in a normal tick, as the two arms' feedback
+  /// frames arrive apart, and more after a stall).
   [[nodiscard]] int pose_groups() const noexcept { return pose_groups_; }
   /// The worst link state of the boards on `arm` (kOperational when all talk).
   [[nodiscard]] drivers::LinkState arm_state(int arm) const noexcept { return arm_state_[arm]; }
@@ -91,11 +94,17 @@ class SensorPath {
 
  private:
   void add_camera_points(std::int64_t t_due_ns) noexcept;
-  /// Appends this tick's feedback samples of each arm to the pose history.
+  /// @rt_safe Appends this tick's feedback samples of each arm to the pose history.
   void record_poses(const drivers::JointStreamRx& feedback) noexcept;
-  /// The absolute index of the newest pose of `arm` received at or before t_ns.
+  /// @rt_safe The absolute index of the newest pose of `arm` received at or before t_ns (the
+  /// oldest kept when none was); at most kPoseHistory steps.
   [[nodiscard]] std::uint64_t pose_at(int arm, std::int64_t t_ns) const noexcept;
-  /// Makes kin_[arm], frames_[arm], q_[arm] and qdot_[arm] those of pose `idx` of `arm`.
+  /// @rt_safe As pose_at(), searching forward from pose `from` (the previous reading's): the
+  /// readings of a tick, in order, cost kPoseHistory steps together.
+  [[nodiscard]] std::uint64_t next_pose(int arm, std::uint64_t from,
+                                        std::int64_t t_ns) const noexcept;
+  /// @rt_safe Makes kin_[arm], frames_[arm], q_[arm] and qdot_[arm] those of pose `idx` of
+  /// `arm` (one kinematics pass, none when they already are).
   void place_arm(int arm, std::uint64_t idx) noexcept;
 
   struct TimedPose {

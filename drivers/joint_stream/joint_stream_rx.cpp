@@ -54,6 +54,7 @@ CodecStatus JointStreamRx::on_frame(const hal::CanFrame& f) noexcept {
     queue_t_rx_[arm][count_[arm]] = f.t_rx_ns;
     queue_[arm][count_[arm]++] = s;
   } else {
+    overflowed_[arm] = true;
     ++counters_.queue_overflows;
   }
   return CodecStatus::kOk;
@@ -65,6 +66,7 @@ void JointStreamRx::reset() noexcept {
   for (auto& c : counter_checks_)
     c.reset();
   count_ = {0, 0};
+  overflowed_ = {false, false};
   has_latest_ = {false, false};
 }
 

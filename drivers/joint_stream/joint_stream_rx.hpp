@@ -57,17 +57,23 @@ class JointStreamRx {
   /// Samples queued for `arm` since the last clear_tick(), oldest first.
   [[nodiscard]] int pending(int arm) const noexcept { return count_[arm]; }
   [[nodiscard]] const JointSample& sample(int arm, int i) const noexcept { return queue_[arm][i]; }
-  /// The receive time of sample(arm, i).
+  /// @rt_safe The receive time of sample(arm, i).
   [[nodiscard]] std::int64_t sample_t_rx_ns(int arm, int i) const noexcept {
     return queue_t_rx_[arm][i];
   }
   /// The newest valid sample of `arm` ever received (valid once has_latest(arm)).
   [[nodiscard]] const JointSample& latest(int arm) const noexcept { return latest_[arm]; }
   [[nodiscard]] bool has_latest(int arm) const noexcept { return has_latest_[arm]; }
-  /// The receive time of latest(arm).
+  /// @rt_safe The receive time of latest(arm).
   [[nodiscard]] std::int64_t latest_t_rx_ns(int arm) const noexcept { return latest_t_rx_[arm]; }
+  /// @rt_safe Whether samples of `arm` went beyond the queue since the last clear_tick() (then
+  /// latest(arm) is newer than the last queued sample).
+  [[nodiscard]] bool overflowed(int arm) const noexcept { return overflowed_[arm]; }
   /// @rt_safe Empties the per-tick queues (call at the end of each tick).
-  void clear_tick() noexcept { count_ = {0, 0}; }
+  void clear_tick() noexcept {
+    count_ = {0, 0};
+    overflowed_ = {false, false};
+  }
 
   [[nodiscard]] LinkState state(int arm) const noexcept { return monitors_[arm].state(); }
   [[nodiscard]] const StreamMonitor& monitor(int arm) const noexcept { return monitors_[arm]; }
@@ -82,6 +88,7 @@ class JointStreamRx {
   std::array<std::array<JointSample, kMaxPerTick>, kStreamArms> queue_{};
   std::array<std::array<std::int64_t, kMaxPerTick>, kStreamArms> queue_t_rx_{};
   std::array<int, kStreamArms> count_{0, 0};
+  std::array<bool, kStreamArms> overflowed_{false, false};
   std::array<JointSample, kStreamArms> latest_{};
   std::array<std::int64_t, kStreamArms> latest_t_rx_{};
   std::array<bool, kStreamArms> has_latest_{false, false};

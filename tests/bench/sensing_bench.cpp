@@ -144,6 +144,77 @@ void BM_SensorPathTick(benchmark::State& state) {
 }
 BENCHMARK(BM_SensorPathTick)->Arg(3)->Arg(24)->Arg(128);
 
+// The worst case of placing readings at the pose of their arrival: a tick after a 256 ms stall
+// takes 64 feedback samples per arm, each a different pose, and 128 reading frames that fall
+// between them, so every run of readings has a pose of its own (2 x 64 kinematics passes).
+void BM_SensorPathTickAfterStall(benchmark::State& state) {
+  using namespace tcss;
+  firmware::SensingConfig cfg;
+  cfg.enabled = true;
+  (void)control::load_robot_model_file(std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml",
+                                       cfg.robot);
+  control::WorkCellConfig cell;
+  (void)control::load_work_cell_file(std::string(TCSS_SOURCE_DIR) + "/config/cell/default.toml",
+                                     cell);
+  cfg.cell = cell.cell;
+  auto path = std::make_unique<firmware::SensorPath>(cfg);
+  drivers::JointStreamRx fb(drivers::axes::kFeedbackLeftId, drivers::axes::kFeedbackRightId,
+                            drivers::axes::kFeedbackLeftDataId,
+                            drivers::axes::kFeedbackRightDataId);
+  constexpr int kPoses = drivers::JointStreamRx::kMaxPerTick;
+  constexpr int kFrames = 128;
+  std::vector<hal::CanFrame> feedback;
+  std::vector<hal::CanFrame> wire;
+  std::array<std::uint8_t, 4> counter{};
+  std::array<std::uint8_t, 2> fb_counter{};
+  std::int64_t t = 0;
+  int runs = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    fb.clear_tick();
+    feedback.clear();
+    wire.clear();
+    for (int k = 0; k < kPoses; ++k) {
+      for (int arm = 0; arm < 2; ++arm) {
+        drivers::JointSample s;
+        s.q_urad = {1000 * k, -500000, 0, 300000, 0, 400000, 0};
+        s.counter = fb_counter[static_cast<std::size_t>(arm)]++;
+        hal::CanFrame f;
+        (void)drivers::encode_joint_frame(
+            arm == 0 ? drivers::axes::kFeedbackLeftId : drivers::axes::kFeedbackRightId,
+            arm == 0 ? drivers::axes::kFeedbackLeftDataId : drivers::axes::kFeedbackRightDataId, s,
+            f);
+        f.t_rx_ns = t + k * 4'000'000LL;
+        (void)fb.on_frame(f);
+      }
+    }
+    for (int i = 0; i < kFrames; ++i) {
+      const int board = i % 4;
+      drivers::ir_board::ReadingFrame r;
+      r.board = static_cast<std::uint8_t>(board);
+      r.counter = counter[static_cast<std::size_t>(board)]++ & 15;
+      r.count = 2;
+      const int spots = board % 2 == 0 ? 16 : 8;
+      r.reading[0] = {static_cast<std::uint8_t>((2 * i) % spots), 400};
+      r.reading[1] = {static_cast<std::uint8_t>((2 * i + 1) % spots), 400};
+      hal::CanFrame f;
+      (void)drivers::ir_board::encode_reading(r, f);
+      f.t_rx_ns = t + i * 2'000'000LL + 1'000'000;  // two frames per pose
+      wire.push_back(f);
+    }
+    state.ResumeTiming();
+    for (const auto& f : wire)
+      (void)path->on_frame(f);
+    path->run(t + kPoses * 4'000'000LL, fb);
+    benchmark::DoNotOptimize(path->obstacles().count);
+    runs = path->pose_groups();
+    t += kPoses * 4'000'000LL;
+  }
+  state.counters["readings"] = 2.0 * kFrames;
+  state.counters["pose_runs"] = runs;
+}
+BENCHMARK(BM_SensorPathTickAfterStall);
+
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -7,7 +7,9 @@
 # Usage: integration_sim_test.sh SRC_DIR BUILD_DIR
 set -euo pipefail
 src=$1; build=$2; bin=$build/bin
-work=$(mktemp -d); trap 'rm -rf "$work"; for b in s c a; do rm -f /dev/shm/tcss-bus-it$$-$b; done' EXIT
+work=$(mktemp -d)
+pids=()
+trap 'kill "${pids[@]}" 2>/dev/null || true; rm -rf "$work"; for b in s c a; do rm -f /dev/shm/tcss-bus-it$$-$b; done' EXIT
 sensor=it$$-s controller=it$$-c axes=it$$-a
 # The property under test is the data path, so the stream timeouts are set wide: a stalled
 # shared machine must not turn this into a test of the safety reaction (tested on the fake
@@ -16,23 +18,23 @@ sensor=it$$-s controller=it$$-c axes=it$$-a
 # start must not outlive them.
 "$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 0 --record "$work/axes.csv" \
   > "$work/axes.out" 2>&1 &
-axes_pid=$!
+axes_pid=$!; pids+=($axes_pid)
 "$bin/tcss-sim-boards" --transport sim --iface $sensor --axes-bus $axes --duration-s 0 \
   --cell "$src/config/cell/default.toml" --robot "$src/config/robot/yumi.toml" \
   > "$work/boards.out" 2>&1 &
-boards_pid=$!
+boards_pid=$!; pids+=($boards_pid)
 "$bin/tcss-firmware" --transport sim --sensor-bus $sensor --controller-bus $controller \
   --axes-bus $axes --duration-s 4 --stale-after-ms 500 --lost-after-ms 1000 \
   --board-stale-after-ms 500 --board-lost-after-ms 3000 --out "$work/fw" \
   --robot "$src/config/robot/yumi.toml" --cell "$src/config/cell/default.toml" \
   --quiet --ready-file "$work/fw.ready" > "$work/fw.out" 2>&1 &
-fw_pid=$!
+fw_pid=$!; pids+=($fw_pid)
 for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
 [ -e "$work/fw.ready" ] || { echo "the firmware did not become ready"; cat "$work/fw.out"; exit 1; }
 "$bin/tcss-sim-controller" --transport sim --iface $controller --duration-s 2.5 \
   --record "$work/ctl.csv" > "$work/ctl.out" 2>&1
 wait $fw_pid || { echo "firmware failed"; cat "$work/fw.out"; exit 1; }
-kill -TERM $axes_pid $boards_pid
+kill -TERM $axes_pid $boards_pid 2>/dev/null || true
 wait $axes_pid || { echo "axes computer failed"; cat "$work/axes.out"; exit 1; }
 wait $boards_pid || { echo "sensor boards failed"; cat "$work/boards.out"; exit 1; }
 cat "$work/ctl.out" "$work/axes.out" "$work/boards.out"
@@ -52,6 +54,7 @@ held = len(recv) - len(forwarded)
 assert len(sent) == 2 * 625, f"controller sent {len(sent)} set points, not 1250"
 summary = json.load(open(f"{work}/fw/summary.json"))
 assert summary["bus"] == "sim"
+assert summary["log"]["frames_lost"] == 0, summary["log"]  # the counts below rely on it
 ctl = summary["frames"]["controller"]
 assert ctl["crc_errors"] == 0 and ctl["counter_errors"] == 0, ctl
 # Forwarded in order and unmodified; only a stall longer than the firmware's per-tick queue
@@ -67,7 +70,14 @@ for arm in "01":
         assert i < len(s), f"arm {arm}: forwarded set point {k} {b[:2]} was not sent, or not in order"
         i += 1
     unmatched += len(s) - len(f)
-assert unmatched == ctl["dropped"], (unmatched, ctl)
+# What was not forwarded is what the firmware counts: set points beyond its per-tick queue
+# (controller bus: a burst after a stall of more than 256 ms) and set points the axes bus refused
+# (axes bus, beside its feedback frames' drops). A stall may cost some, never most.
+axes_tx_dropped = (summary["frames"]["axes"]["dropped"] - summary["frames"]["axes"]["ring_full"]
+                   - summary["frames"]["axes"]["transport_overflows"])
+assert ctl["ring_full"] == 0 and ctl["transport_overflows"] == 0, ctl
+assert unmatched == ctl["dropped"] + axes_tx_dropped, (unmatched, ctl, summary["frames"]["axes"])
+assert unmatched <= len(sent) // 10, f"{unmatched} of {len(sent)} set points not forwarded"
 assert summary["setpoints_forwarded"] == len(sent) - unmatched, summary["setpoints_forwarded"]
 if unmatched:
     print(f"integration: {unmatched} set points dropped after a stall, all counted")

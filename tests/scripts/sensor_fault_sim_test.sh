@@ -7,7 +7,9 @@
 # Usage: sensor_fault_sim_test.sh SRC_DIR BUILD_DIR
 set -euo pipefail
 src=$1; build=$2; bin=$build/bin
-work=$(mktemp -d); trap 'rm -rf "$work"; for b in s c a; do rm -f /dev/shm/tcss-bus-sf$$-$b; done' EXIT
+work=$(mktemp -d)
+pids=()
+trap 'kill "${pids[@]}" 2>/dev/null || true; rm -rf "$work"; for b in s c a; do rm -f /dev/shm/tcss-bus-sf$$-$b; done' EXIT
 sensor=sf$$-s controller=sf$$-c axes=sf$$-a
 cat > "$work/fault.toml" <<EOF
 [scenario]
@@ -31,11 +33,11 @@ rm -rf "$work/fw" "$work/fw.ready"
 # The peers run until they are stopped after the firmware's last tick (a firmware slow to
 # start must not outlive them).
 "$bin/tcss-sim-axes" --transport sim --iface $axes --duration-s 0 > "$work/axes.out" 2>&1 &
-axes_pid=$!
+axes_pid=$!; pids+=($axes_pid)
 "$bin/tcss-sim-boards" --transport sim --iface $sensor --axes-bus $axes --duration-s 0 \
   --robot "$src/config/robot/yumi.toml" --cell "$src/config/cell/default.toml" \
   "${fault_args[@]}" > "$work/boards.out" 2>&1 &
-boards_pid=$!
+boards_pid=$!; pids+=($boards_pid)
 # Stream and board-stale thresholds widened: a stalled shared machine must not look like a
 # fault of the other boards; the lost timeout stays at its 1 s default.
 "$bin/tcss-firmware" --transport sim --sensor-bus $sensor --controller-bus $controller \
@@ -43,13 +45,14 @@ boards_pid=$!
   --board-stale-after-ms 400 --robot "$src/config/robot/yumi.toml" \
   --cell "$src/config/cell/default.toml" --out "$work/fw" --quiet \
   --ready-file "$work/fw.ready" > "$work/fw.out" 2>&1 &
-fw_pid=$!
+fw_pid=$!; pids+=($fw_pid)
 for _ in $(seq 200); do [ -e "$work/fw.ready" ] && break; sleep 0.05; done
 [ -e "$work/fw.ready" ] || { echo "the firmware did not become ready"; cat "$work/fw.out"; exit 1; }
 "$bin/tcss-sim-controller" --transport sim --iface $controller --duration-s 4 > "$work/ctl.out" 2>&1
 wait $fw_pid || { echo "firmware failed"; cat "$work/fw.out"; exit 1; }
-kill -TERM $axes_pid $boards_pid
+kill -TERM $axes_pid $boards_pid 2>/dev/null || true
 wait $axes_pid $boards_pid
+pids=()
 cat "$work/boards.out"
 /usr/bin/python3 - "$work" $mode <<'PY'
 import json, sys
