@@ -86,10 +86,8 @@ BENCHMARK(BM_SensingTick96Spots);
 
 namespace {
 
-// The firmware's sensing phase as the cycle runs it (firmware/sensor_path.hpp): N reading
-// frames (2 readings each, every beam at 40 cm in front of its spot) handed to the receiver,
-// then run(): link states, forward kinematics of both arms, reconstruction, filtering.
-void BM_SensorPathTick(benchmark::State& state) {
+// The sensing configuration of both SensorPath benchmarks: yumi.toml, the default cell.
+tcss::firmware::SensingConfig sensing_config() {
   using namespace tcss;
   firmware::SensingConfig cfg;
   cfg.enabled = true;
@@ -99,10 +97,22 @@ void BM_SensorPathTick(benchmark::State& state) {
   (void)control::load_work_cell_file(std::string(TCSS_SOURCE_DIR) + "/config/cell/default.toml",
                                      cell);
   cfg.cell = cell.cell;
-  auto path = std::make_unique<firmware::SensorPath>(cfg);
-  drivers::JointStreamRx fb(drivers::axes::kFeedbackLeftId, drivers::axes::kFeedbackRightId,
-                            drivers::axes::kFeedbackLeftDataId,
-                            drivers::axes::kFeedbackRightDataId);
+  return cfg;
+}
+
+tcss::drivers::JointStreamRx feedback_rx() {
+  using namespace tcss::drivers;
+  return JointStreamRx(axes::kFeedbackLeftId, axes::kFeedbackRightId, axes::kFeedbackLeftDataId,
+                       axes::kFeedbackRightDataId);
+}
+
+// The firmware's sensing phase as the cycle runs it (firmware/sensor_path.hpp): N reading
+// frames (2 readings each, every beam at 40 cm in front of its spot) handed to the receiver,
+// then run(): link states, forward kinematics of both arms, reconstruction, filtering.
+void BM_SensorPathTick(benchmark::State& state) {
+  using namespace tcss;
+  auto path = std::make_unique<firmware::SensorPath>(sensing_config());
+  drivers::JointStreamRx fb = feedback_rx();
   for (int arm = 0; arm < 2; ++arm) {
     drivers::JointSample s;
     s.q_urad = {0, -500000, 0, 300000, 0, 400000, 0};
@@ -149,18 +159,8 @@ BENCHMARK(BM_SensorPathTick)->Arg(3)->Arg(24)->Arg(128);
 // between them, so every run of readings has a pose of its own (2 x 64 kinematics passes).
 void BM_SensorPathTickAfterStall(benchmark::State& state) {
   using namespace tcss;
-  firmware::SensingConfig cfg;
-  cfg.enabled = true;
-  (void)control::load_robot_model_file(std::string(TCSS_SOURCE_DIR) + "/config/robot/yumi.toml",
-                                       cfg.robot);
-  control::WorkCellConfig cell;
-  (void)control::load_work_cell_file(std::string(TCSS_SOURCE_DIR) + "/config/cell/default.toml",
-                                     cell);
-  cfg.cell = cell.cell;
-  auto path = std::make_unique<firmware::SensorPath>(cfg);
-  drivers::JointStreamRx fb(drivers::axes::kFeedbackLeftId, drivers::axes::kFeedbackRightId,
-                            drivers::axes::kFeedbackLeftDataId,
-                            drivers::axes::kFeedbackRightDataId);
+  auto path = std::make_unique<firmware::SensorPath>(sensing_config());
+  drivers::JointStreamRx fb = feedback_rx();
   constexpr int kPoses = drivers::JointStreamRx::kMaxPerTick;
   constexpr int kFrames = 128;
   std::vector<hal::CanFrame> feedback;

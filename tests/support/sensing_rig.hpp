@@ -16,6 +16,24 @@
 
 namespace tcss::test {
 
+/// The firmware's sensing configuration for yumi.toml in the default work cell, the robot
+/// placed in the cell (`model` and `cell` get what was loaded). Throws when a file does not load.
+inline firmware::SensingConfig default_sensing_config(control::RobotModel& model,
+                                                      control::WorkCellConfig& cell) {
+  const std::string src = TCSS_SOURCE_DIR;
+  const auto rm = control::load_robot_model_file(src + "/config/robot/yumi.toml", model);
+  if (!rm.ok()) throw std::runtime_error(rm.message());
+  const auto rc = control::load_work_cell_file(src + "/config/cell/default.toml", cell);
+  if (!rc.ok()) throw std::runtime_error(rc.message());
+  control::apply_robot_base(cell.T_world_robot, model);
+  firmware::SensingConfig sc;
+  sc.enabled = true;
+  sc.robot = model;
+  sc.cell = cell.cell;
+  sc.filter_tolerance_m = cell.filter_tolerance_m;
+  return sc;
+}
+
 struct SensingRig {
   LockstepRig rig;
   control::RobotModel model;
@@ -27,18 +45,7 @@ struct SensingRig {
   std::int64_t t0_ns = 0;
 
   explicit SensingRig(const sim::SpotModelParams& params = {}, std::uint64_t seed = 7) {
-    const std::string src = TCSS_SOURCE_DIR;
-    const auto rm = control::load_robot_model_file(src + "/config/robot/yumi.toml", model);
-    if (!rm.ok()) throw std::runtime_error(rm.message());
-    const auto rc = control::load_work_cell_file(src + "/config/cell/default.toml", cell);
-    if (!rc.ok()) throw std::runtime_error(rc.message());
-    control::apply_robot_base(cell.T_world_robot, model);
-    firmware::SensingConfig sc;
-    sc.enabled = true;
-    sc.robot = model;
-    sc.cell = cell.cell;
-    sc.filter_tolerance_m = cell.filter_tolerance_m;
-    rig.cycle.attach_sensing(sc);
+    rig.cycle.attach_sensing(default_sensing_config(model, cell));
     boards = std::make_unique<sim::SimulatedBoards>(model, params, seed);
     sim::add_cell_fixtures(cell, world);
     t0_ns = rig.clock.now_ns();

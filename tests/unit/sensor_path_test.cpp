@@ -191,16 +191,7 @@ TEST(SensorPath, GivenReadingsFromTwoPosesInOneTickThenEachIsPlacedWithThePoseOf
   using namespace tcss;
   control::RobotModel model;
   control::WorkCellConfig cell;
-  const std::string src = TCSS_SOURCE_DIR;
-  ASSERT_TRUE(control::load_robot_model_file(src + "/config/robot/yumi.toml", model).ok());
-  ASSERT_TRUE(control::load_work_cell_file(src + "/config/cell/default.toml", cell).ok());
-  control::apply_robot_base(cell.T_world_robot, model);
-  firmware::SensingConfig sc;
-  sc.enabled = true;
-  sc.robot = model;
-  sc.cell = cell.cell;
-  sc.filter_tolerance_m = cell.filter_tolerance_m;
-  firmware::SensorPath path(sc);
+  firmware::SensorPath path(test::default_sensing_config(model, cell));
   sim::WorldState world{};
   sim::add_cell_fixtures(cell, world);
   // The room: walls 0.6 m from the robot on four sides and a ceiling 0.9 m up.
