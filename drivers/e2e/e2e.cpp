@@ -31,31 +31,40 @@ constexpr std::array<std::uint8_t, 256> make_crc8_table() {
 
 constexpr auto kCrc16Table = make_crc16_table();
 
-/// Slicing by two: kCrc16Table2[i] is the CRC register after the byte i and one zero byte,
-/// so two bytes take one step of two independent look-ups (the same CRC).
-constexpr std::array<std::uint16_t, 256> make_crc16_table2() {
-  std::array<std::uint16_t, 256> t{};
-  for (unsigned i = 0; i < 256; ++i) {
-    const std::uint16_t c = kCrc16Table[i];
-    t[i] = static_cast<std::uint16_t>((c << 8) ^ kCrc16Table[c >> 8]);
+/// Slicing by eight: kCrc16Slices[k][i] is the CRC register after the byte i followed by k zero
+/// bytes (kCrc16Slices[0] is the byte-wise table). Eight bytes then take one step of eight
+/// independent look-ups instead of a chain of eight dependent ones (the same CRC).
+using Crc16Slices = std::array<std::array<std::uint16_t, 256>, 8>;
+constexpr Crc16Slices make_crc16_slices() {
+  Crc16Slices t{};
+  t[0] = kCrc16Table;
+  for (std::size_t k = 1; k < t.size(); ++k) {
+    for (unsigned i = 0; i < 256; ++i) {
+      const std::uint16_t c = t[k - 1][i];
+      t[k][i] = static_cast<std::uint16_t>((c << 8) ^ kCrc16Table[c >> 8]);
+    }
   }
   return t;
 }
-constexpr auto kCrc16Table2 = make_crc16_table2();
+constexpr auto kCrc16Slices = make_crc16_slices();
 constexpr auto kCrc8Table = make_crc8_table();
 
 }  // namespace
 
 std::uint16_t crc16_ccitt(const std::uint8_t* data, std::size_t n, std::uint16_t crc) noexcept {
+  const auto& t = kCrc16Slices;
   std::size_t i = 0;
-  for (; i + 2 <= n; i += 2) {
-    // The register xor the two bytes, then each byte's contribution from its own table.
-    const unsigned hi = ((crc >> 8) ^ data[i]) & 0xFF;
-    const unsigned lo = (crc ^ data[i + 1]) & 0xFF;
-    crc = static_cast<std::uint16_t>(kCrc16Table2[hi] ^ kCrc16Table[lo]);
+  for (; i + 8 <= n; i += 8) {
+    // The register enters with the first two bytes; byte j's contribution is its table after
+    // the 7 - j bytes that follow it.
+    const unsigned b0 = ((crc >> 8) ^ data[i]) & 0xFF;
+    const unsigned b1 = (crc ^ data[i + 1]) & 0xFF;
+    crc = static_cast<std::uint16_t>(t[7][b0] ^ t[6][b1] ^ t[5][data[i + 2]] ^ t[4][data[i + 3]] ^
+                                     t[3][data[i + 4]] ^ t[2][data[i + 5]] ^ t[1][data[i + 6]] ^
+                                     t[0][data[i + 7]]);
   }
   for (; i < n; ++i) {
-    crc = static_cast<std::uint16_t>((crc << 8) ^ kCrc16Table[((crc >> 8) ^ data[i]) & 0xFF]);
+    crc = static_cast<std::uint16_t>((crc << 8) ^ t[0][((crc >> 8) ^ data[i]) & 0xFF]);
   }
   return crc;
 }

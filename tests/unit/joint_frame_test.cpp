@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -41,6 +42,32 @@ TEST(E2eCrc, KnownCheckValues) {
   const auto* msg = reinterpret_cast<const std::uint8_t*>("123456789");
   EXPECT_EQ(crc16_ccitt(msg, 9), 0x29B1);  // CRC-16/CCITT-FALSE check value
   EXPECT_EQ(static_cast<std::uint8_t>(crc8_j1850_update(msg, 9) ^ 0xFF), 0x4B);  // CRC-8/SAE-J1850
+}
+
+// The table-driven CRC (eight bytes per step) against the polynomial division bit by bit, for
+// every length up to a CAN FD payload and beyond, from random registers and data.
+TEST(E2eCrc, SlicedTablesMatchTheBitwiseDivision) {
+  const auto bitwise = [](const std::uint8_t* d, std::size_t n, std::uint16_t crc) {
+    for (std::size_t i = 0; i < n; ++i) {
+      crc = static_cast<std::uint16_t>(crc ^ (d[i] << 8));
+      for (int b = 0; b < 8; ++b) {
+        crc = static_cast<std::uint16_t>((crc & 0x8000) ? (crc << 1) ^ 0x1021 : (crc << 1));
+      }
+    }
+    return crc;
+  };
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> byte(0, 255);
+  std::array<std::uint8_t, 80> data{};
+  for (int trial = 0; trial < 20; ++trial) {
+    for (auto& b : data)
+      b = static_cast<std::uint8_t>(byte(rng));
+    const auto start = static_cast<std::uint16_t>(byte(rng) << 8 | byte(rng));
+    for (std::size_t n = 0; n <= data.size(); ++n) {
+      ASSERT_EQ(crc16_ccitt(data.data(), n, start), bitwise(data.data(), n, start))
+          << "length " << n << ", register " << start;
+    }
+  }
 }
 
 TEST(E2eCounter, SequenceJumpsAndDuplicates) {
