@@ -19,6 +19,10 @@ add_compile_options(-Wall -Wextra -Werror -Wshadow -Wnon-virtual-dtor
 # No code reads errno after a math call: sqrt becomes one instruction instead of a call with
 # an errno branch. Results are unchanged (IEEE sqrt is exactly rounded either way).
 add_compile_options(-fno-math-errno)
+# -O3 in the optimised builds: the short fixed loops of the QP solver and the kinematics are
+# vectorised and unrolled (docs/replay.md, "Fifth round"). Without -ffast-math the compiler keeps
+# every floating-point operation and its order, so the outputs are the same bit for bit.
+add_compile_options($<$<CONFIG:RelWithDebInfo,Release>:-O3>)
 if(CMAKE_BUILD_TYPE STREQUAL "Debug")
   # Eigen's malloc guard: Eigen asserts if it allocates while the guard is off (STYLE.md 7).
   add_compile_definitions(EIGEN_RUNTIME_NO_MALLOC)

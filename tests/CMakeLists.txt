@@ -12,6 +12,9 @@ foreach(src IN LISTS TCSS_UNIT_TESTS)
                         GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE TCSS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                              TCSS_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  # The test sources themselves at -O2 (the libraries they test keep -O3): at -O3 g++ 12 warns
+  # falsely inside libstdc++ on string concatenation (-Wrestrict) and replaced operator new.
+  target_compile_options(${name} PRIVATE $<$<CONFIG:RelWithDebInfo,Release>:-O2>)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endforeach()
 
