@@ -23,6 +23,9 @@ JointVec evasive_torques(const ArmKinematics& arm, const ArmDanger& danger) noex
   JointVec tau = JointVec::Zero();
   for (std::size_t i = 0; i < static_cast<std::size_t>(kLinks); ++i) {
     const Vec3& F = danger.links[i].force;
+    // A link without force adds exact zeros (its Jacobians are finite): skipped, the sum is
+    // the same bit for bit. Without obstacles no link has a force.
+    if (F.x() == 0.0 && F.y() == 0.0 && F.z() == 0.0) continue;
     // eq. (3.9): the same force CDF*_{s,i} at both tips of link i
     tau.noalias() += arm.links[i].J_start.transpose() * F;
     tau.noalias() += arm.links[i].J_end.transpose() * F;

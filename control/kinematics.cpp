@@ -98,26 +98,54 @@ Vec3 orientation_error(const Mat3& R_ref, const Mat3& R) noexcept {
   return aa.angle() * aa.axis();
 }
 
-SwivelAngle swivel_angle(const Vec3& r_shoulder_m, const Vec3& r_elbow_m, const Vec3& r_wrist_m,
-                         const Vec3& z_axis) noexcept {
+namespace {
+
+/// The atan2 arguments of eq. (2.1) and the radius of the elbow's circle; false when the
+/// shoulder and the wrist coincide. swivel_angle and the degeneracy test of
+/// task_jacobian_rate share these expressions, so both decide alike, bit for bit.
+struct SwivelArgs {
+  double a = 0.0;
+  double b = 0.0;
+  double radius_m = 0.0;
+};
+inline bool swivel_args(const Vec3& r_shoulder_m, const Vec3& r_elbow_m, const Vec3& r_wrist_m,
+                        const Vec3& z_axis, SwivelArgs& out) noexcept {
   // eq. (2.1): e = E - O, w = (W - O)/|W - O|, p = (I - w w^T) e,
   // sw = atan2(w . (z x p), -z . p) + pi/2.
-  SwivelAngle out;
   const Vec3 e = r_elbow_m - r_shoulder_m;
   const Vec3 d = r_wrist_m - r_shoulder_m;
   const double d_norm = d.norm();
-  if (!(d_norm > 1e-12)) {
+  if (!(d_norm > 1e-12)) return false;
+  const Vec3 w = d / d_norm;
+  const Vec3 p = e - w.dot(e) * w;
+  out.a = w.dot(z_axis.cross(p));
+  out.b = -z_axis.dot(p);
+  out.radius_m = std::sqrt(out.a * out.a + out.b * out.b);
+  return true;
+}
+
+/// swivel_angle(...).degenerate without the angle.
+inline bool swivel_degenerate(const Vec3& r_shoulder_m, const Vec3& r_elbow_m,
+                              const Vec3& r_wrist_m, const Vec3& z_axis) noexcept {
+  SwivelArgs s;
+  if (!swivel_args(r_shoulder_m, r_elbow_m, r_wrist_m, z_axis, s)) return true;
+  return s.radius_m < kSwivelDegenerateRadiusMetres;
+}
+
+}  // namespace
+
+SwivelAngle swivel_angle(const Vec3& r_shoulder_m, const Vec3& r_elbow_m, const Vec3& r_wrist_m,
+                         const Vec3& z_axis) noexcept {
+  SwivelAngle out;
+  SwivelArgs s;
+  if (!swivel_args(r_shoulder_m, r_elbow_m, r_wrist_m, z_axis, s)) {
     out.sw_rad = std::numbers::pi / 2.0;
     out.degenerate = true;
     return out;
   }
-  const Vec3 w = d / d_norm;
-  const Vec3 p = e - w.dot(e) * w;
-  const double a = w.dot(z_axis.cross(p));
-  const double b = -z_axis.dot(p);
-  out.radius_m = std::sqrt(a * a + b * b);
+  out.radius_m = s.radius_m;
   out.degenerate = out.radius_m < kSwivelDegenerateRadiusMetres;
-  out.sw_rad = std::atan2(a, b) + std::numbers::pi / 2.0;
+  out.sw_rad = std::atan2(s.a, s.b) + std::numbers::pi / 2.0;
   return out;
 }
 
@@ -386,7 +414,7 @@ void task_jacobian_rate(const ArmModel& arm, const ArmKinematics& k, const Joint
   const PointState W = point_state(k, arm.swivel.wrist);
   const Vec3 z = arm.T_world_base.linear().col(2);
   // The same test as the kinematics' (a zero swivel row there, a zero rate here).
-  if (swivel_angle(*O.r, *E.r, *W.r, z).degenerate) {
+  if (swivel_degenerate(*O.r, *E.r, *W.r, z)) {
     Jdot.row(6).setZero();
     return;
   }

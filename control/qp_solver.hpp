@@ -21,6 +21,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <utility>
 
 namespace tcss::control {
 
@@ -198,6 +199,9 @@ class QpSolver {
   /// the rank; sets qr_n_ and qr_rank_ for apply_q / apply_qt. A column counts as redundant
   /// below rank_tol·pivot_ref, or below rank_tol·(its own first pivot) when pivot_ref is 0.
   [[nodiscard]] int householder_qr(int n, int m, double pivot_ref = 0.0) noexcept;
+  /// householder_qr with the column length n == kN fixed at compile time (kN = 0: any n).
+  template <int kN>
+  [[nodiscard]] int householder_qr_impl(int n, int m, double pivot_ref) noexcept;
   /// After householder_qr(n, ·) of rank r: the orthonormal null-space basis N = Q_a [0; I]
   /// (n × (n − r)) and the minimum-norm solution Q₁w, R₁₁ᵀw = (Pᵀrhs)₁, of the factored rows.
   template <typename Rhs>
@@ -209,21 +213,37 @@ class QpSolver {
   /// v ← Q_a v = H_0 ⋯ H_{r−1} v.
   template <typename V>
   void apply_q(V&& v) const noexcept {
+    // Columns of 7 or 8 entries (householder_qr): each reflection with its length fixed.
+    if constexpr (kMaxN >= 7) {
+      if (qr_n_ == 7) return apply_q_fixed<7>(v);
+    }
+    if constexpr (kMaxN >= 8) {
+      if (qr_n_ == 8) return apply_q_fixed<8>(v);
+    }
     for (int k = qr_rank_ - 1; k >= 0; --k)
-      reflect(k, v);
+      reflect<0>(k, v);
+  }
+  /// apply_q for qr_n_ == kN: H_{kN−1}, …, H_0 in that order, those below qr_rank_.
+  template <int kN, typename V>
+  void apply_q_fixed(V& v) const noexcept {
+    [&]<int... kK>(std::integer_sequence<int, kK...>) noexcept {
+      ((kN - 1 - kK < qr_rank_ ? reflect<kK + 1>(kN - 1 - kK, v) : void()), ...);
+    }
+    (std::make_integer_sequence<int, kN>{});
   }
   /// v ← Q_aᵀ v.
   template <typename V>
   void apply_qt(V&& v) const noexcept {
     for (int k = 0; k < qr_rank_; ++k)
-      reflect(k, v);
+      reflect<0>(k, v);
   }
-  /// v ← H_k v = v − β_k v_k (v_kᵀ v); v is a contiguous vector of n entries.
-  template <typename V>
+  /// v ← H_k v = v − β_k v_k (v_kᵀ v); v is a contiguous vector of n entries. kLen > 0 is
+  /// qr_n_ − k known at compile time (0: computed).
+  template <int kLen, typename V>
   void reflect(int k, V& v) const noexcept {
     const double* vk = V_.data() + static_cast<std::ptrdiff_t>(k) * qr_n_ + k;
     double* part = v.data() + k;
-    const int len = qr_n_ - k;
+    const int len = kLen > 0 ? kLen : qr_n_ - k;
     double dot = 0.0;
     for (int i = 0; i < len; ++i)
       dot += vk[i] * part[i];
@@ -414,11 +434,29 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::factor_hessian(const Problem& pr) noexce
 
 template <int kMaxN, int kMaxEq, int kMaxIneq>
 int QpSolver<kMaxN, kMaxEq, kMaxIneq>::householder_qr(int n, int m, double pivot_ref) noexcept {
+  // The firmware's columns have 7 entries (one arm's joints) or 8 (the dual-arm problem's second
+  // stage, docs/qp-solver.md): for those the column length is a compile-time constant and
+  // every loop over a column is unrolled. The operations and their order are the same, so is
+  // the result, bit for bit.
+  if constexpr (kMaxN >= 7) {
+    if (n == 7) return householder_qr_impl<7>(n, m, pivot_ref);
+  }
+  if constexpr (kMaxN >= 8) {
+    if (n == 8) return householder_qr_impl<8>(n, m, pivot_ref);
+  }
+  return householder_qr_impl<0>(n, m, pivot_ref);
+}
+
+template <int kMaxN, int kMaxEq, int kMaxIneq>
+template <int kN>
+int QpSolver<kMaxN, kMaxEq, kMaxIneq>::householder_qr_impl(int n, int m,
+                                                           double pivot_ref) noexcept {
   // Rank-revealing QR of Aᵀ by Householder reflections with column pivoting: Aᵀ P = Q_a R_a,
   // Q_a = H_0 ⋯ H_{r−1}, H_k = I − β_k v_k v_kᵀ. The first r columns of Q_a span the row space
   // of A, the remaining ones are the orthonormal null-space basis N of section 6.4.1. It stops
   // once the largest remaining column is below rank_tol·(first pivot): those rows are redundant.
   // (Hand-written: for these sizes Eigen's blocked ColPivHouseholderQR costs several times more.)
+  // kN > 0: n == kN, and step k below runs with the column part's length kN − k known.
   qr_n_ = n;
   int rank = 0;
   const int kmax = std::min(n, m);
@@ -438,13 +476,17 @@ int QpSolver<kMaxN, kMaxEq, kMaxIneq>::householder_qr(int n, int m, double pivot
     perm_[static_cast<std::size_t>(j)] = j;
     const double* c = column(h, j);
     double s2 = 0.0;
-    for (int i = 0; i < n; ++i)
+    for (int i = 0; i < (kN > 0 ? kN : n); ++i)
       s2 += c[i] * c[i];
     norm2[static_cast<std::size_t>(j)] = s2;
     norm2_exact[static_cast<std::size_t>(j)] = s2;
   }
   double pivot0 = 0.0;
-  for (int k = 0; k < kmax; ++k) {
+  // One reflection: step k on the column parts of length kLen (0: n − k at run time). False
+  // when the factorisation ends at k (all columns taken, or the rest is redundant).
+  const auto step = [&]<int kLen>(int k) noexcept -> bool {
+    if (k >= kmax) return false;
+    const int len = kLen > 0 ? kLen : n - k;
     int best = k;
     double best_norm2 = -1.0;
     for (int j = k; j < m; ++j) {
@@ -454,20 +496,19 @@ int QpSolver<kMaxN, kMaxEq, kMaxIneq>::householder_qr(int n, int m, double pivot
       }
     }
     if (best != k) {
-      std::swap_ranges(column(h, k), column(h, k) + n, column(h, best));
+      std::swap_ranges(column(h, k), column(h, k) + (kN > 0 ? kN : n), column(h, best));
       std::swap(perm_[static_cast<std::size_t>(k)], perm_[static_cast<std::size_t>(best)]);
       std::swap(norm2[static_cast<std::size_t>(k)], norm2[static_cast<std::size_t>(best)]);
       std::swap(norm2_exact[static_cast<std::size_t>(k)],
                 norm2_exact[static_cast<std::size_t>(best)]);
     }
-    const int len = n - k;
     double* x = column(h, k) + k;
     double s2 = 0.0;  // the pivot's norm from its entries, not from the downdate
     for (int i = 0; i < len; ++i)
       s2 += x[i] * x[i];
     const double norm = std::sqrt(s2);
     if (k == 0) pivot0 = pivot_ref > 0.0 ? pivot_ref : norm;
-    if (!(norm > settings_.rank_tol * pivot0) || norm == 0.0) break;
+    if (!(norm > settings_.rank_tol * pivot0) || norm == 0.0) return false;
     // v = x − α e_1 with α = −sign(x_0)‖x‖ (no cancellation), β = 2 / vᵀv with
     // vᵀv = 2(‖x‖² − α x_0).
     const double alpha = x[0] > 0.0 ? -norm : norm;
@@ -500,6 +541,18 @@ int QpSolver<kMaxN, kMaxEq, kMaxIneq>::householder_qr(int n, int m, double pivot
       }
     }
     ++rank;
+    return true;
+  };
+  if constexpr (kN > 0) {
+    // Steps 0..kN−1 in order, each with its own compile-time length; && stops at the first
+    // step that ends the factorisation.
+    [&]<int... kK>(std::integer_sequence<int, kK...>) noexcept {
+      (step.template operator()<kN - kK>(kK) && ...);
+    }
+    (std::make_integer_sequence<int, kN>{});
+  } else {
+    for (int k = 0; step.template operator()<0>(k); ++k) {
+    }
   }
   qr_rank_ = rank;
   return rank;
