@@ -15,6 +15,20 @@ double braking_velocity_limit(double distance_rad, double decel_radps2, double d
 
 namespace {
 
+/// Whether braking_velocity_limit(s, a, dt), as computed, is surely at least x, decided without
+/// its square root and divisions: then min(x, limit) is x and max(−x, −limit) is −x, and the
+/// limit need not be computed. Exact: v = limit(s) solves v²/(2a) + v dt = s and grows with s,
+/// so limit ≥ v ⟺ v (2a dt + v) ≤ 2a s. Tested with v = x (1 + 1e-12) against 2a s (1 − 1e-12):
+/// the few roundings on either side are far below those margins, so a true answer is never
+/// wrong; false only means "compute it".
+inline bool braking_limit_at_least(double s, double a, double dt, double x) noexcept {
+  if (!(x > 0.0)) return true;                                // the limit is never negative
+  if (!(s > 0.0) || !(a > 0.0) || !(dt > 0.0)) return false;  // the limit is 0 there
+  const double v = x * (1.0 + 1e-12);
+  const double two_a = 2.0 * a;
+  return v * (two_a * dt + v) <= two_a * s * (1.0 - 1e-12);
+}
+
 bool limits_valid(const KinematicLimits& l, double q_rad, double qd_radps, double dt_s) noexcept {
   return dt_s > 0.0 && l.q_min_rad < l.q_max_rad && l.qd_min_radps <= 0.0 &&
          l.qd_max_radps >= 0.0 && l.qdd_min_radps2 < 0.0 && l.qdd_max_radps2 > 0.0 &&
@@ -82,11 +96,17 @@ JointBoundStatus next_acceleration_bounds(const KinematicLimits& l, double q_rad
   const double half = 0.5 * dt_s;
   double lo = std::max({l.qd_min_radps, (l.q_min_rad - q_rad) / half - qd_radps, acc_lo});
   double hi = std::min({l.qd_max_radps, (l.q_max_rad - q_rad) / half - qd_radps, acc_hi});
-  // Fig. 6.1 with the trapezoidal step: ½vΔt + v²/(2a) ≤ q_max − q_k − ½q̇_kΔt.
-  hi = std::min(
-      hi, braking_velocity_limit(l.q_max_rad - q_rad - half * qd_radps, -l.qdd_min_radps2, half));
-  lo = std::max(
-      lo, -braking_velocity_limit(q_rad - l.q_min_rad + half * qd_radps, l.qdd_max_radps2, half));
+  // Fig. 6.1 with the trapezoidal step: ½vΔt + v²/(2a) ≤ q_max − q_k − ½q̇_kΔt. Away from the
+  // position limits the braking bounds are looser than the others and are not computed
+  // (braking_limit_at_least; the same bounds bit for bit).
+  const double room_hi = l.q_max_rad - q_rad - half * qd_radps;
+  const double room_lo = q_rad - l.q_min_rad + half * qd_radps;
+  if (!braking_limit_at_least(room_hi, -l.qdd_min_radps2, half, hi)) {
+    hi = std::min(hi, braking_velocity_limit(room_hi, -l.qdd_min_radps2, half));
+  }
+  if (!braking_limit_at_least(room_lo, l.qdd_max_radps2, half, -lo)) {
+    lo = std::max(lo, -braking_velocity_limit(room_lo, l.qdd_max_radps2, half));
+  }
   if (l.velocity_share < 1.0) {
     const double slow_lo = qd_radps + l.braking_share * l.qdd_min_radps2 * dt_s;
     const double slow_hi = qd_radps + l.braking_share * l.qdd_max_radps2 * dt_s;
@@ -95,12 +115,16 @@ JointBoundStatus next_acceleration_bounds(const KinematicLimits& l, double q_rad
   }
   if (l.braking_share < 1.0) {
     const double s = l.braking_share;
-    hi = std::min(hi, std::max(braking_velocity_limit(l.q_max_rad - q_rad - half * qd_radps,
-                                                      -s * l.qdd_min_radps2, half),
-                               acc_lo));
-    lo = std::max(lo, std::min(-braking_velocity_limit(q_rad - l.q_min_rad + half * qd_radps,
-                                                       s * l.qdd_max_radps2, half),
-                               acc_hi));
+    // max(limit, acc_lo) ≥ hi when acc_lo ≥ hi or the limit is (and min(−limit, acc_hi) ≤ lo
+    // likewise): hi and lo then stay.
+    if (!(acc_lo >= hi) && !braking_limit_at_least(room_hi, -s * l.qdd_min_radps2, half, hi)) {
+      hi = std::min(hi,
+                    std::max(braking_velocity_limit(room_hi, -s * l.qdd_min_radps2, half), acc_lo));
+    }
+    if (!(acc_hi <= lo) && !braking_limit_at_least(room_lo, s * l.qdd_max_radps2, half, -lo)) {
+      lo = std::max(lo,
+                    std::min(-braking_velocity_limit(room_lo, s * l.qdd_max_radps2, half), acc_hi));
+    }
   }
   // Rounding of q_k near a limit (~1e-16 rad) is amplified by 2/Δt in the braking bound; a gap
   // below 1e-9 rad/s is rounding, not a real conflict.

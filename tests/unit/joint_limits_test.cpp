@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <random>
@@ -246,6 +247,79 @@ TEST(KinematicLimits, SharesKeepTheRegionInvariantAndTheSpeedCapped) {
   // AND the shares must lie in (0, 1]
   l.velocity_share = 0.0;
   EXPECT_EQ(next_velocity_bounds(l, 0.0, 0.0, kDt, b), JointBoundStatus::kInvalidLimits);
+}
+
+// next_acceleration_bounds leaves out the braking limits that cannot bind. Against the bounds
+// with every braking limit computed (eq. (6.2) and Fig. 6.1 written out here in full): the
+// same status and the same numbers, bit for bit, on random states inside, near and outside
+// the limits, with and without the viability shares.
+JointBoundStatus acceleration_bounds_in_full(const KinematicLimits& l, double q, double qd,
+                                             double dt, VelocityBounds& out) {
+  const double acc_lo = qd + l.qdd_min_radps2 * dt;
+  const double acc_hi = qd + l.qdd_max_radps2 * dt;
+  const double half = 0.5 * dt;
+  double lo = std::max({l.qd_min_radps, (l.q_min_rad - q) / half - qd, acc_lo});
+  double hi = std::min({l.qd_max_radps, (l.q_max_rad - q) / half - qd, acc_hi});
+  hi = std::min(hi, braking_velocity_limit(l.q_max_rad - q - half * qd, -l.qdd_min_radps2, half));
+  lo = std::max(lo, -braking_velocity_limit(q - l.q_min_rad + half * qd, l.qdd_max_radps2, half));
+  if (l.velocity_share < 1.0) {
+    const double slow_lo = qd + l.braking_share * l.qdd_min_radps2 * dt;
+    const double slow_hi = qd + l.braking_share * l.qdd_max_radps2 * dt;
+    hi = std::min(hi, std::max(l.velocity_share * l.qd_max_radps, slow_lo));
+    lo = std::max(lo, std::min(l.velocity_share * l.qd_min_radps, slow_hi));
+  }
+  if (l.braking_share < 1.0) {
+    const double s = l.braking_share;
+    hi = std::min(hi, std::max(braking_velocity_limit(l.q_max_rad - q - half * qd,
+                                                      -s * l.qdd_min_radps2, half),
+                               acc_lo));
+    lo = std::max(lo, std::min(-braking_velocity_limit(q - l.q_min_rad + half * qd,
+                                                       s * l.qdd_max_radps2, half),
+                               acc_hi));
+  }
+  if (lo > hi && lo - hi <= 1e-9) lo = hi;
+  if (lo <= hi) {
+    out.lo_radps = std::clamp((lo - qd) / dt, l.qdd_min_radps2, l.qdd_max_radps2);
+    out.hi_radps = std::clamp((hi - qd) / dt, l.qdd_min_radps2, l.qdd_max_radps2);
+    if (out.lo_radps > out.hi_radps) out.lo_radps = out.hi_radps;
+    return JointBoundStatus::kOk;
+  }
+  const double brake = std::clamp(-qd / dt, l.qdd_min_radps2, l.qdd_max_radps2);
+  out.lo_radps = brake;
+  out.hi_radps = brake;
+  return JointBoundStatus::kBrakingOnly;
+}
+
+TEST(KinematicLimits, AccelerationBoundsEqualThoseWithEveryBrakingLimitComputed) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int near_limit = 0;
+  for (int trial = 0; trial < 200000; ++trial) {
+    KinematicLimits l = limits();
+    l.braking_share = trial % 3 == 0 ? 1.0 : 0.2 + 0.8 * unit(rng);
+    l.velocity_share = trial % 5 == 0 ? 1.0 : 0.3 + 0.7 * unit(rng);
+    // Positions over the whole range and within a few millimetres of either limit (where the
+    // braking limits bind), speeds up to past the limits.
+    double q = -2.1 + 4.2 * unit(rng);
+    if (trial % 2 == 1) {
+      const double gap = 1e-6 + 0.05 * unit(rng) * unit(rng);
+      q = trial % 4 == 1 ? l.q_max_rad - gap : l.q_min_rad + gap;
+      ++near_limit;
+    }
+    const double qd = -1.8 + 3.6 * unit(rng);
+    VelocityBounds got;
+    VelocityBounds want;
+    const JointBoundStatus s_got = next_acceleration_bounds(l, q, qd, kDt, got);
+    const JointBoundStatus s_want = acceleration_bounds_in_full(l, q, qd, kDt, want);
+    ASSERT_EQ(s_got, s_want) << "q " << q << " qd " << qd;
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(got.lo_radps),
+              std::bit_cast<std::uint64_t>(want.lo_radps))
+        << "q " << q << " qd " << qd << ": " << got.lo_radps << " vs " << want.lo_radps;
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(got.hi_radps),
+              std::bit_cast<std::uint64_t>(want.hi_radps))
+        << "q " << q << " qd " << qd << ": " << got.hi_radps << " vs " << want.hi_radps;
+  }
+  EXPECT_EQ(near_limit, 100000);
 }
 
 }  // namespace
