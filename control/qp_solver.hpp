@@ -192,7 +192,9 @@ class QpSolver {
   static constexpr int kIdLower = kMaxIneq;
   static constexpr int kIdUpper = kMaxIneq + kMaxN;
 
-  [[nodiscard]] bool validate(const Problem& pr) const noexcept;
+  /// Sizes, finiteness and symmetry of the problem; `diagonal` is whether Q has no nonzero
+  /// entry off its diagonal (found on the same pass).
+  [[nodiscard]] bool validate(const Problem& pr, bool& diagonal) const noexcept;
   [[nodiscard]] QpStatus reduce_equalities(const Problem& pr) noexcept;
   /// Householder QR with column pivoting of the n×m matrix in H_ (column-major, columns of
   /// n): R in H_'s upper triangle, reflectors in V_, β, the column order in perm_. Returns
@@ -280,7 +282,7 @@ class QpSolver {
   int p_ = 0;  // reduced variables (n - rank)
   int m_ = 0;  // reduced inequality rows
   bool reduced_ = false;
-  bool diagonal_q_ = false;  // Q has no off-diagonal entry (factor_hessian)
+  bool diagonal_q_ = false;  // Q has no off-diagonal entry (validate)
 
   // Section 6.4.1 reduction: x = x0 + Z y, x0 = A†b, Z orthonormal null-space basis.
   EqT H_;  // R_a in its upper triangle
@@ -337,7 +339,8 @@ class QpSolver {
 // ---- implementation (header-only template; qp_solver.cpp instantiates the firmware size) ----
 
 template <int kMaxN, int kMaxEq, int kMaxIneq>
-bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::validate(const Problem& pr) const noexcept {
+bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::validate(const Problem& pr, bool& diagonal) const noexcept {
+  diagonal = false;
   const Eigen::Index n = pr.f.size();
   if (n < 1 || pr.Q.rows() != n || pr.Q.cols() != n) return false;
   if (pr.A.rows() > 0 && pr.A.cols() != n) return false;
@@ -368,13 +371,16 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::validate(const Problem& pr) const noexce
   }
   double q_max = 0.0;
   double asym_max = 0.0;
+  bool off_diagonal = false;
   for (Eigen::Index j = 0; j < n; ++j) {
     q_max = std::max(q_max, std::abs(pr.Q(j, j)));
     for (Eigen::Index i = j + 1; i < n; ++i) {
       q_max = std::max(q_max, std::abs(pr.Q(i, j)));
       asym_max = std::max(asym_max, std::abs(pr.Q(i, j) - pr.Q(j, i)));
+      off_diagonal = off_diagonal || pr.Q(i, j) != 0.0 || pr.Q(j, i) != 0.0;
     }
   }
+  diagonal = !off_diagonal;
   return asym_max <= settings_.symmetry_tol * q_max;
 }
 
@@ -388,16 +394,8 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::factor_hessian(const Problem& pr) noexce
   if (!(diag_max > 0.0)) return false;
   // A diagonal Q (the weighted cost (6.1) of the firmware) is positive definite exactly when
   // its diagonal is; then NᵀQN is a row scaling of N and the full Cholesky is skipped.
-  bool diagonal = true;
-  for (int j = 0; j < n_ && diagonal; ++j) {
-    for (int i = 0; i < n_; ++i) {
-      if (i != j && pr.Q(i, j) != 0.0) {
-        diagonal = false;
-        break;
-      }
-    }
-  }
-  diagonal_q_ = diagonal;
+  // diagonal_q_ was found by validate().
+  const bool diagonal = diagonal_q_;
   if (diagonal && reduced_) {
     if (!(q_diag.minCoeff() >= settings_.pd_tol * diag_max)) return false;
     // Q_new = NᵀQN, f_new = NᵀQ(A†b) + Nᵀf (section 6.4.1).
@@ -978,7 +976,7 @@ QpStatus QpSolver<kMaxN, kMaxEq, kMaxIneq>::solve(const Problem& pr, Result& res
     warm_count_ = 0;
     return status;
   };
-  if (!validate(pr)) {
+  if (!validate(pr, diagonal_q_)) {
     res.x.setZero(std::clamp<Eigen::Index>(pr.f.size(), 0, kMaxN));
     return fail(QpStatus::kInvalidInput);
   }
