@@ -227,8 +227,11 @@ class Comparator {
       }
     }
     from.resize(keep);
-    std::stable_sort(to.begin(), to.end(),
-                     [](const OutFrame& a, const OutFrame& b) { return a.tick < b.tick; });
+    // Nearly always in tick order already; stable_sort would still take a scratch buffer.
+    const auto by_tick = [](const OutFrame& a, const OutFrame& b) { return a.tick < b.tick; };
+    if (!std::is_sorted(to.begin(), to.end(), by_tick)) {
+      std::stable_sort(to.begin(), to.end(), by_tick);
+    }
   }
 
   void compare_group(std::size_t i0, std::size_t i1, std::size_t j0, std::size_t j1) {
