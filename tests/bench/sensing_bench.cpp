@@ -100,6 +100,25 @@ tcss::firmware::SensingConfig sensing_config() {
   return cfg;
 }
 
+/// Reading frame i of a tick: boards 0..3 in turn, two readings of 400 mm each on consecutive
+/// spots, the board's counter advanced, received at t_rx_ns.
+tcss::hal::CanFrame reading_frame(int i, std::array<std::uint8_t, 4>& counter,
+                                  std::int64_t t_rx_ns) {
+  using namespace tcss;
+  const int board = i % 4;
+  drivers::ir_board::ReadingFrame r;
+  r.board = static_cast<std::uint8_t>(board);
+  r.counter = counter[static_cast<std::size_t>(board)]++ & 15;
+  r.count = 2;
+  const int spots = board % 2 == 0 ? 16 : 8;
+  r.reading[0] = {static_cast<std::uint8_t>((2 * i) % spots), 400};
+  r.reading[1] = {static_cast<std::uint8_t>((2 * i + 1) % spots), 400};
+  hal::CanFrame f;
+  (void)drivers::ir_board::encode_reading(r, f);
+  f.t_rx_ns = t_rx_ns;
+  return f;
+}
+
 tcss::drivers::JointStreamRx feedback_rx() {
   using namespace tcss::drivers;
   return JointStreamRx(axes::kFeedbackLeftId, axes::kFeedbackRightId, axes::kFeedbackLeftDataId,
@@ -130,18 +149,7 @@ void BM_SensorPathTick(benchmark::State& state) {
     state.PauseTiming();
     wire.clear();
     for (int i = 0; i < frames; ++i) {
-      const int board = i % 4;
-      drivers::ir_board::ReadingFrame r;
-      r.board = static_cast<std::uint8_t>(board);
-      r.counter = counter[static_cast<std::size_t>(board)]++ & 15;
-      r.count = 2;
-      const int spots = board % 2 == 0 ? 16 : 8;
-      r.reading[0] = {static_cast<std::uint8_t>((2 * i) % spots), 400};
-      r.reading[1] = {static_cast<std::uint8_t>((2 * i + 1) % spots), 400};
-      hal::CanFrame f;
-      (void)drivers::ir_board::encode_reading(r, f);
-      f.t_rx_ns = t;
-      wire.push_back(f);
+      wire.push_back(reading_frame(i, counter, t));
     }
     state.ResumeTiming();
     for (const auto& f : wire)
@@ -189,18 +197,8 @@ void BM_SensorPathTickAfterStall(benchmark::State& state) {
       }
     }
     for (int i = 0; i < kFrames; ++i) {
-      const int board = i % 4;
-      drivers::ir_board::ReadingFrame r;
-      r.board = static_cast<std::uint8_t>(board);
-      r.counter = counter[static_cast<std::size_t>(board)]++ & 15;
-      r.count = 2;
-      const int spots = board % 2 == 0 ? 16 : 8;
-      r.reading[0] = {static_cast<std::uint8_t>((2 * i) % spots), 400};
-      r.reading[1] = {static_cast<std::uint8_t>((2 * i + 1) % spots), 400};
-      hal::CanFrame f;
-      (void)drivers::ir_board::encode_reading(r, f);
-      f.t_rx_ns = t + i * 2'000'000LL + 1'000'000;  // two frames per pose
-      wire.push_back(f);
+      // Two frames per pose.
+      wire.push_back(reading_frame(i, counter, t + i * 2'000'000LL + 1'000'000));
     }
     state.ResumeTiming();
     for (const auto& f : wire)
