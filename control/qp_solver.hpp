@@ -395,8 +395,7 @@ bool QpSolver<kMaxN, kMaxEq, kMaxIneq>::factor_hessian(const Problem& pr) noexce
   // A diagonal Q (the weighted cost (6.1) of the firmware) is positive definite exactly when
   // its diagonal is; then NᵀQN is a row scaling of N and the full Cholesky is skipped.
   // diagonal_q_ was found by validate().
-  const bool diagonal = diagonal_q_;
-  if (diagonal && reduced_) {
+  if (diagonal_q_ && reduced_) {
     if (!(q_diag.minCoeff() >= settings_.pd_tol * diag_max)) return false;
     // Q_new = NᵀQN, f_new = NᵀQ(A†b) + Nᵀf (section 6.4.1).
     QZ_.noalias() = q_diag.asDiagonal() * Z_;
