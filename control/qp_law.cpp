@@ -32,7 +32,7 @@ bool arm_input_all_finite(const QpArmInput& a) noexcept {
          a.R_k.allFinite() && a.R_ref.allFinite() && a.Jdot_qd.allFinite() && a.x_ref.allFinite() &&
          a.xd_ref.allFinite() && a.xdd_ref.allFinite() && a.x_ret.allFinite() &&
          a.xd_ret.allFinite() && a.xdd_ret.allFinite() && a.qd_ev.allFinite() &&
-         a.qd_ic.allFinite();
+         a.qd_ic.allFinite() && a.xd_k.allFinite() && a.e_rot.allFinite();
 }
 
 /// Bit-for-bit equality (0.0 and -0.0 differ, a NaN equals itself): the kinematics of two
@@ -46,11 +46,16 @@ bool same_bits(const JointVec& a, const JointVec& b) noexcept {
 // A sum of finite numbers is finite unless it overflows, and a NaN or an infinity among them
 // makes it NaN or infinite: so a finite sum settles it, and only a non-finite one needs the
 // test element by element.
+void derive_arm_rates(QpArmInput& a) noexcept {
+  a.xd_k.noalias() = a.J * a.qd_k;
+  a.e_rot = orientation_error(a.R_ref, a.R_k);
+}
+
 bool arm_input_finite(const QpArmInput& a) noexcept {
   const double sum = a.q_k.sum() + a.qd_k.sum() + a.x_k.sum() + a.J.sum() + a.R_k.sum() +
                      a.R_ref.sum() + a.Jdot_qd.sum() + a.x_ref.sum() + a.xd_ref.sum() +
                      a.xdd_ref.sum() + a.x_ret.sum() + a.xd_ret.sum() + a.xdd_ret.sum() +
-                     a.qd_ev.sum() + a.qd_ic.sum();
+                     a.qd_ev.sum() + a.qd_ic.sum() + a.xd_k.sum() + a.e_rot.sum();
   return std::isfinite(sum) || arm_input_all_finite(a);
 }
 
@@ -115,6 +120,7 @@ bool QpInputBuilder::build(const RobotModel& model, const std::array<JointVec, k
     x.x_ref = ref_[ai].x_task;
     x.xd_ref = ref_[ai].J_task * ref[ai].qd_ic;
     x.xdd_ref = ref_[ai].J_task * ref[ai].qdd_ic + Jdot * ref[ai].qd_ic;
+    derive_arm_rates(x);
   }
   in.rel.active = dual;
   if (dual) {
@@ -338,8 +344,8 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
   for (int a = 0; a < kArms; ++a) {
     const bool follower_arm = dual && a == static_cast<int>(Arm::kRight);
     const QpArmInput& arm = in.arm[static_cast<std::size_t>(a)];
-    const TaskVec xd_k = arm.J * arm.qd_k;
-    const Vec3 e_rot = orientation_error(arm.R_ref, arm.R_k);
+    const TaskVec& xd_k = arm.xd_k;
+    const Vec3& e_rot = arm.e_rot;
     for (int i = follower_arm ? kTaskDim - 1 : 0; i < kTaskDim; ++i) {
       const auto k = static_cast<std::size_t>(i);
       if (arm.cs[k] == 0) continue;
@@ -660,7 +666,7 @@ void QpLaw::measure_model_error(const QpLawInput& in) noexcept {
   const double share = cfg_.order == QpOrder::kSecondOrder ? 1.0 : 0.5;
   for (int a = 0; a < kArms; ++a) {
     const auto ai = static_cast<std::size_t>(a);
-    model_error_[ai].noalias() = in.arm[ai].J * in.arm[ai].qd_k;
+    model_error_[ai] = in.arm[ai].xd_k;
     model_error_[ai] -= predicted_xd_[ai];
     model_error_[ai] *= share;
   }

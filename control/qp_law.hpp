@@ -165,7 +165,16 @@ struct QpArmInput {
   JointVec qd_ev = JointVec::Zero();  ///< evasive velocity, eq. (3.10)
   JointVec qd_ic = JointVec::Zero();  ///< controller velocity (follower regularisation)
   JointVec q_ic = JointVec::Zero();   ///< controller position (posture of relaxed retries)
+  /// Derived from the fields above by QpInputBuilder::build, once per step for the law and the
+  /// control stage's returns: the task rate J q̇_k and the orientation error e_ω = log(R_ref R_kᵀ)
+  /// (orientation_error(), eq. (5.24)). An input changed by hand after the builder keeps them
+  /// consistent by calling derive_arm_rates().
+  TaskVec xd_k = TaskVec::Zero();
+  Vec3 e_rot = Vec3::Zero();
 };
+
+/// @rt_safe Sets `a.xd_k` and `a.e_rot` from `a.J`, `a.qd_k`, `a.R_ref` and `a.R_k`.
+void derive_arm_rates(QpArmInput& a) noexcept;
 
 /// @rt_safe Every number of the arm's input that the law reads before it builds the problem is
 /// finite (all but q_ic, which the relaxed retries read and the solver checks).

@@ -249,8 +249,8 @@ void ControlStage::step(std::int64_t t_ns, double dt_s, drivers::controller::Con
   // whose rate is not ω). The swivel's error is wrapped to (−π, π].
   for (int a = 0; a < 2; ++a) {
     const control::QpArmInput& ai = qp_in_.arm[a];
-    const control::TaskVec xd_k = ai.J * qd_k_[a];
-    const control::Vec3 e_rot = control::orientation_error(ai.R_ref, ai.R_k);
+    const control::TaskVec& xd_k = ai.xd_k;  // J q̇_k
+    const control::Vec3& e_rot = ai.e_rot;   // log(R_ref R_kᵀ)
     for (int i = 0; i < kTaskDim; ++i) {
       const auto k = static_cast<std::size_t>(i);
       control::ReturnTrajectory& rt = returns_[a][k];

@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <string>
@@ -531,6 +532,42 @@ TEST_F(QpLawTest, UnreachableReferenceIsTrackedWithinTheLimits) {
   }
 }
 
+// GIVEN the input builder at random states and references of both arms
+// WHEN it builds the law's input
+// THEN the derived task rate and orientation error are J q̇_k and log(R_ref R_kᵀ) of the
+//      input's own fields, bit for bit (the law and the control stage's returns read them)
+TEST_F(QpLawTest, BuilderDerivesTheTaskRateAndOrientationErrorOfItsInput) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  QpInputBuilder builder;
+  QpLawInput in;
+  for (int n = 0; n < 200; ++n) {
+    std::array<JointVec, kArms> q = front_pose();
+    std::array<JointVec, kArms> qd{};
+    std::array<ArmReference, kArms> ref{};
+    for (int a = 0; a < kArms; ++a) {
+      q[a] += 0.3 * JointVec::NullaryExpr([&] { return u(rng); });
+      qd[a] = JointVec::NullaryExpr([&] { return u(rng); });
+      ref[a].q_ic = q[a] + 0.2 * JointVec::NullaryExpr([&] { return u(rng); });
+      ref[a].qd_ic = JointVec::NullaryExpr([&] { return u(rng); });
+    }
+    ASSERT_TRUE(builder.build(model_, q, qd, ref, n % 2 == 0, in));
+    for (int a = 0; a < kArms; ++a) {
+      const QpArmInput& x = in.arm[a];
+      const TaskVec xd = x.J * qd[a];
+      const Vec3 e = orientation_error(x.R_ref, x.R_k);
+      EXPECT_EQ(std::memcmp(x.xd_k.data(), xd.data(), sizeof(double) * kTaskDim), 0) << n;
+      EXPECT_EQ(std::memcmp(x.e_rot.data(), e.data(), sizeof(double) * 3), 0) << n;
+      QpArmInput copy = x;
+      copy.xd_k.setZero();
+      copy.e_rot.setZero();
+      derive_arm_rates(copy);
+      EXPECT_EQ(std::memcmp(copy.xd_k.data(), xd.data(), sizeof(double) * kTaskDim), 0) << n;
+      EXPECT_EQ(std::memcmp(copy.e_rot.data(), e.data(), sizeof(double) * 3), 0) << n;
+    }
+  }
+}
+
 // GIVEN an arm's QP input
 // WHEN one of its numbers is NaN or infinite, or two huge finite ones would overflow a sum
 // THEN the input counts as non-finite exactly in the first two cases
@@ -574,6 +611,8 @@ TEST(QpArmInputCheck, NonFiniteNumbersAreFoundAndHugeFiniteOnesAreNot) {
   check([](QpArmInput& b) -> double& { return b.xdd_ret(3); }, "xdd_ret");
   check([](QpArmInput& b) -> double& { return b.qd_ev(2); }, "qd_ev");
   check([](QpArmInput& b) -> double& { return b.qd_ic(4); }, "qd_ic");
+  check([](QpArmInput& b) -> double& { return b.xd_k(3); }, "xd_k");
+  check([](QpArmInput& b) -> double& { return b.e_rot(1); }, "e_rot");
 }
 
 // GIVEN a configured law and builder
