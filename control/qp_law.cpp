@@ -350,9 +350,14 @@ JointBoundStatus QpLaw::build(const QpLawInput& in, double dt_s, int relax,
       const auto k = static_cast<std::size_t>(i);
       if (arm.cs[k] == 0) continue;
       const bool ret = arm.rs[k];
-      double e = (ret ? arm.x_ret[i] : arm.x_ref[i]) - arm.x_k[i];
-      if (i >= 3) e = wrap_angle(e);
-      if (i >= 3 && i < 6 && !ret) e = e_rot[i - 3];
+      // The orientation rows track e_ω (no wrap needed); returns and the swivel wrap theirs.
+      double e = 0.0;
+      if (i >= 3 && i < 6 && !ret) {
+        e = e_rot[i - 3];
+      } else {
+        e = (ret ? arm.x_ret[i] : arm.x_ref[i]) - arm.x_k[i];
+        if (i >= 3) e = wrap_angle(e);
+      }
       const double xd = ret ? arm.xd_ret[i] : arm.xd_ref[i];
       double rhs = 0.0;
       if (second) {
