@@ -26,6 +26,9 @@ const std::vector<TuningField>& ControlTuning::fields() {
       {"impedance_m", "gains", "--impedance-m", &ControlTuning::impedance_m},
       {"impedance_d", "gains", "--impedance-d", &ControlTuning::impedance_d},
       {"nullspace_k", "gains", "--nullspace-k", &ControlTuning::nullspace_k},
+      {"poll_timeout_ms", "protocol", "--poll-timeout-ms", &ControlTuning::poll_timeout_ms},
+      {"completion_timeout_s", "protocol", "--completion-timeout-s",
+       &ControlTuning::completion_timeout_s},
   };
   return kFields;
 }
@@ -73,6 +76,16 @@ std::string ControlTuning::apply(ControlStageConfig& c) const {
     if (!(*nullspace_k > 0.0 && std::isfinite(*nullspace_k)))
       return "the null-space law's gain K must be more than 0";
     r.nullspace_K.setConstant(*nullspace_k);
+  }
+  if (poll_timeout_ms) {
+    if (!(*poll_timeout_ms > 0.0 && *poll_timeout_ms <= 60000.0))
+      return "the protocol's poll timeout must be more than 0 and at most 60000 ms";
+    r.protocol.poll_timeout_ns = std::llround(*poll_timeout_ms * 1e6);
+  }
+  if (completion_timeout_s) {
+    if (!(*completion_timeout_s > 0.0 && *completion_timeout_s <= 3600.0))
+      return "the protocol's completion timeout must be more than 0 and at most 3600 s";
+    r.protocol.completion_timeout_ns = std::llround(*completion_timeout_s * 1e9);
   }
   c = r;
   return "";

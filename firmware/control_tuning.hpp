@@ -1,7 +1,8 @@
-// Overrides of the control stage's danger thresholds and gains, as a scenario file's
-// [thresholds] and [gains] tables (docs/scenarios.md) and tcss-firmware's --cdf-low ...
-// --nullspace-k options give them. Unset values keep ControlStageConfig's defaults. Init time
-// only (allocates, may throw in ControlStage's checks).
+// Overrides of the control stage's danger thresholds, gains and protocol watchdogs, as a
+// scenario file's [thresholds], [gains] and [protocol] tables (docs/scenarios.md) and the
+// --cdf-low ... --completion-timeout-s options of tcss-firmware and tcss-replay give them. Unset
+// values keep ControlStageConfig's defaults. Init time only (allocates, may throw in ControlStage's
+// checks).
 #pragma once
 
 #include <optional>
@@ -17,7 +18,7 @@ struct ControlTuning;
 /// One tunable value: its key in a scenario file's table, that table, its tcss-firmware option.
 struct TuningField {
   const char* key;     ///< e.g. "cdf_high"
-  const char* table;   ///< "thresholds" or "gains"
+  const char* table;   ///< "thresholds", "gains" or "protocol"
   const char* option;  ///< e.g. "--cdf-high"
   std::optional<double> ControlTuning::*member;
 };
@@ -30,6 +31,9 @@ struct ControlTuning {
   std::optional<double> impedance_m;         ///< eq. (3.10): virtual inertia, every joint, > 0
   std::optional<double> impedance_d;         ///< eq. (3.10): virtual damping, every joint, >= 0
   std::optional<double> nullspace_k;         ///< chapter 5 law: task gain, every row, > 0
+  // The protocol server's watchdogs (docs/protocol.md, section 4.5).
+  std::optional<double> poll_timeout_ms;       ///< no request for this long: fault, (0, 60000]
+  std::optional<double> completion_timeout_s;  ///< a transition's returns must end, (0, 3600]
 
   [[nodiscard]] bool empty() const noexcept;
   /// Writes the set values into `c`. Returns "" or a sentence saying which value is out of

@@ -71,6 +71,11 @@ options:
   --impedance-m X, --impedance-d X  virtual inertia and damping of eq. (3.10), every
                         joint (defaults 1, 10)
   --nullspace-k X       task gain of the null-space law, every row (default 10)
+  --poll-timeout-ms MS  protocol watchdog: a fault when no request of the main computer's
+                        routine has come for this long while an arm is not inactive
+                        (default 500: five periods of its 10 Hz routine; docs/protocol.md)
+  --completion-timeout-s S  a transition's or deactivation's return trajectories must end
+                        within this time, else a fault (default 10)
   --no-control          no set-point law and no protocol server: set points always pass
                         through unmodified (also implied by --no-sensors)
   --no-mlock            do not lock memory

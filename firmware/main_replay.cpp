@@ -2,11 +2,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 
 #include "control/robot_model.hpp"
 #include "control/work_cell.hpp"
+#include "firmware/control_tuning.hpp"
 #include "firmware/replay.hpp"
+#include "firmware/skill_limits.hpp"
 
 namespace {
 
@@ -48,6 +51,14 @@ firmware options (lockstep; default: the pass-through firmware, as --no-sensors)
   --law L             the control stage's reaction to danger: qp (default), nullspace,
                       off (set points forwarded, the scenario baseline) or stop_only
   --no-control        sensing only, no control stage (set points pass through)
+  --qp-order first|second  the QP law's formulation (default second, as tcss-firmware)
+  --limits FILE       one-sided task limits per arm and skill (docs/skill-limits.md)
+  --cdf-low X, --cdf-mid X, --cdf-high X, --hysteresis X, --k1 X,
+  --obstacle-memory-ms MS, --impedance-m X, --impedance-d X, --nullspace-k X,
+  --poll-timeout-ms MS, --completion-timeout-s S
+                      the control stage's thresholds, gains and protocol watchdogs, as
+                      tcss-firmware's options of the same names (defaults the same): give
+                      the recording firmware's values, or its outputs cannot come out again
   --no-ahead          run the sensing phase and the kinematics at the controller's set
                       points on the replay's own thread, as the firmware does, instead of
                       up to 512 ticks ahead on the log's reading thread (the same outputs;
@@ -94,7 +105,8 @@ int main(int argc, char** argv) {
   std::string robot_path;
   std::string cell_path;
   bool control_on = true;
-  bool law_given = false;
+  bool law_given = false;  // any option of the control stage
+  firmware::ControlTuning tuning;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -180,6 +192,28 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--no-control") {
       control_on = false;
+    } else if (a == "--qp-order") {
+      const std::string v = value();
+      law_given = true;
+      if (v == "first") {
+        opt.control.qp_order = control::QpOrder::kFirstOrder;
+      } else if (v == "second") {
+        opt.control.qp_order = control::QpOrder::kSecondOrder;
+      } else {
+        usage_error("--qp-order must be first or second, not '" + v + "'");
+      }
+    } else if (a == "--limits") {
+      law_given = true;
+      const control::ModelLoadResult lr =
+          firmware::load_skill_limits_file(value(), opt.control.limits);
+      if (!lr.ok()) usage_error(lr.message());
+    } else if (firmware::ControlTuning::is_option(a)) {
+      law_given = true;
+      try {
+        (void)tuning.parse_option(a, value());
+      } catch (const std::invalid_argument& e) {
+        usage_error(e.what());
+      }
     } else if (a == "--realtime") {
       realtime = true;
     } else if (a == "--transport") {
@@ -207,6 +241,7 @@ int main(int argc, char** argv) {
     }
   }
   if (log_path.empty()) usage_error("no log given");
+  if (const std::string e = tuning.apply(opt.control); !e.empty()) usage_error(e);
   if (opt.cycle.controller_timeouts.lost_after_ns < opt.cycle.controller_timeouts.stale_after_ns) {
     usage_error("--lost-after-ms must not be shorter than --stale-after-ms");
   }
@@ -220,11 +255,17 @@ int main(int argc, char** argv) {
   const bool wired = !robot_path.empty() || !cell_path.empty();
   if (realtime && (wired || law_given || !control_on)) {
     usage_error(
-        "--robot, --cell, --law and --no-control are for lockstep replays (in realtime "
+        "--robot, --cell, --no-control and the control stage's options (--law, --qp-order, "
+        "--limits, the thresholds, gains and watchdogs) are for lockstep replays (in realtime "
         "mode the running tcss-firmware has its own)");
   }
   if (!wired && (law_given || !control_on)) {
-    usage_error("--law and --no-control need the sensing phase: give --robot and/or --cell");
+    usage_error(
+        "--no-control and the control stage's options (--law, --qp-order, --limits, the "
+        "thresholds, gains and watchdogs) need the sensing phase: give --robot and/or --cell");
+  }
+  if (!control_on && law_given) {
+    usage_error("--no-control runs no control stage: its options (--law ...) do not apply");
   }
   if (wired) {
     // Init time, as tcss-firmware: the model placed in the cell; a bad file is bad input.

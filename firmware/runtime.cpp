@@ -356,7 +356,7 @@ std::string summary_json(const RuntimeConfig& cfg, const RuntimeResult& r) {
         {"modified_ticks", {r.stats.modified_ticks[0], r.stats.modified_ticks[1]}},
         {"qp_relaxed_ticks", r.stats.qp_relaxed_ticks},
         {"qp_fallback_ticks", r.stats.qp_fallback_ticks},
-        // what the law ran with (defaults, or --cdf-low ... --nullspace-k and --limits)
+        // what the law ran with (defaults, or --cdf-low ... --completion-timeout-s and --limits)
         {"thresholds",
          {{"cdf_low", cfg.control.thresholds.cdf_low},
           {"cdf_mid", cfg.control.thresholds.cdf_med},
@@ -374,6 +374,10 @@ std::string summary_json(const RuntimeConfig& cfg, const RuntimeResult& r) {
           {"nullspace_k",
            std::vector<double>(cfg.control.nullspace_K.data(),
                                cfg.control.nullspace_K.data() + cfg.control.nullspace_K.size())}}},
+        {"protocol",
+         {{"poll_timeout_ms", static_cast<double>(cfg.control.protocol.poll_timeout_ns) / 1e6},
+          {"completion_timeout_s",
+           static_cast<double>(cfg.control.protocol.completion_timeout_ns) / 1e9}}},
         {"skill_limits", cfg.control.limits.count}}},
       {"telemetry_drops", r.telemetry_drops},
       {"trace", cfg.trace_path.empty() ? json(nullptr)

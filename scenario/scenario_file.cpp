@@ -71,7 +71,7 @@ const toml::table& table(const toml::node& n, const char* name) {
   return *n.as_table();
 }
 
-/// [thresholds] and [gains]: each value is checked where it stands; the order of the
+/// [thresholds], [gains] and [protocol]: each value is checked where it stands; the order of the
 /// thresholds once the table is read (a partial override against the defaults).
 void parse_tuning(const toml::table& root, firmware::ControlTuning& out) {
   firmware::ControlTuning t;
@@ -98,11 +98,22 @@ void parse_tuning(const toml::table& root, firmware::ControlTuning& out) {
       if (const std::string e = t.apply(c); !e.empty()) fail(v->source(), "[gains] " + e);
     }
   }
+  if (const toml::node* n = root.get("protocol")) {
+    const toml::table& pt = table(*n, "protocol");
+    check_keys(pt, {"poll_timeout_ms", "completion_timeout_s"}, "[protocol]");
+    for (const firmware::TuningField& f : firmware::ControlTuning::fields()) {
+      const toml::node* v = std::string(f.table) == "protocol" ? pt.get(f.key) : nullptr;
+      if (v == nullptr) continue;
+      t.*f.member = number(*v, std::string("[protocol] ") + f.key);
+      firmware::ControlStageConfig c = defaults;
+      if (const std::string e = t.apply(c); !e.empty()) fail(v->source(), "[protocol] " + e);
+    }
+  }
   out = t;
 }
 
 void parse(const toml::table& root, const std::string& base_dir, Scenario& s) {
-  check_keys(root, {"scenario", "person", "fault", "limit", "thresholds", "gains"},
+  check_keys(root, {"scenario", "person", "fault", "limit", "thresholds", "gains", "protocol"},
              "the scenario file");
   const toml::node* sn = root.get("scenario");
   if (sn == nullptr || !sn->is_table()) {

@@ -28,7 +28,7 @@ set +e
 rc=$?
 set -e
 test "$rc" -eq 2
-# A real-time run hands the scenario's [thresholds], [gains] and [[limit]] tables to the
+# A real-time run hands the scenario's [thresholds], [gains], [protocol] and [[limit]] tables to the
 # firmware process: its own summary reports what its law ran with.
 cat >"$OUT/tuned.toml" <<EOF
 [scenario]
@@ -44,6 +44,9 @@ cdf_high = 2.5
 
 [gains]
 k1 = 0.25
+
+[protocol]
+poll_timeout_ms = 900
 
 [[limit]]
 arm = "right"
@@ -66,6 +69,8 @@ fw = json.load(open(sys.argv[1]))["control"]
 assert fw["thresholds"]["cdf_high"] == 2.5 and fw["thresholds"]["cdf_mid"] == 2.0, fw["thresholds"]
 assert fw["gains"]["k1"] == 0.25 and fw["gains"]["obstacle_memory_ms"] == 50, fw["gains"]
 assert fw["skill_limits"] == 1, fw
+assert fw["protocol"]["poll_timeout_ms"] == 900, fw["protocol"]
+assert fw["protocol"]["completion_timeout_s"] == 10, fw["protocol"]
 assert json.load(open(sys.argv[2]))["thresholds"]["cdf_high"] == 2.5
 PY
 # ... and tcss-firmware itself refuses thresholds out of order

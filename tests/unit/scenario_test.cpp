@@ -533,6 +533,9 @@ const std::string kThresholdOrder = with_head("[thresholds]\ncdf_low = 0.5\ncdf_
 const std::string kGainRange = with_head("[gains]\nimpedance_m = 1\nk1 = 2\n");
 const std::string kGainKey = with_head("[gains]\nkp = 2\n");
 const std::string kGainNumber = with_head("[gains]\nnullspace_k = \"ten\"\n");
+const std::string kPollRange = with_head("[protocol]\npoll_timeout_ms = 0\n");
+const std::string kCompletionRange = with_head("[protocol]\ncompletion_timeout_s = 7200\n");
+const std::string kProtocolKey = with_head("[protocol]\npoll_ms = 800\n");
 const std::string kSyntax = with_head("law = \n");
 const std::string kNoDuration = "[scenario]\nname = \"x\"\nrobot = \"r\"\n";
 
@@ -552,6 +555,9 @@ INSTANTIATE_TEST_SUITE_P(
                       BadCase{kGainRange.c_str(), 9, "k1 must be in [0, 1]"},
                       BadCase{kGainKey.c_str(), 8, "unknown key 'kp' in [gains]"},
                       BadCase{kGainNumber.c_str(), 8, "nullspace_k must be a number"},
+                      BadCase{kPollRange.c_str(), 8, "poll timeout must be more than 0"},
+                      BadCase{kCompletionRange.c_str(), 8, "at most 3600 s"},
+                      BadCase{kProtocolKey.c_str(), 8, "unknown key 'poll_ms' in [protocol]"},
                       BadCase{kSyntax.c_str(), 7, "not valid TOML"},
                       BadCase{kNoDuration.c_str(), 1, "needs 'duration_s'"},
                       BadCase{"name = 1\n", 1, "unknown key 'name'"}));
@@ -591,6 +597,31 @@ TEST(ScenarioFile, ThresholdsAndGainsOverrideTheDefaults) {
   EXPECT_EQ(c2.thresholds.hysteresis, c.thresholds.hysteresis);
   EXPECT_EQ(c2.impedance_D, c.impedance_D);
   EXPECT_THROW((void)back.parse_option("--k1", "half"), std::invalid_argument);
+}
+
+// GIVEN a scenario file with a [protocol] table
+// WHEN it is loaded
+// THEN the protocol server's watchdogs take its values, and the firmware gets them as options
+TEST(ScenarioFile, ProtocolTableSetsTheWatchdogs) {
+  Scenario s;
+  const auto r = load_scenario_string(
+      with_head("[protocol]\npoll_timeout_ms = 800\ncompletion_timeout_s = 2.5\n"), "t.toml",
+      "/base", s);
+  ASSERT_TRUE(r.ok()) << r.message();
+  tcss::firmware::ControlStageConfig c;
+  EXPECT_EQ(c.protocol.poll_timeout_ns, 500'000'000);  // the default
+  ASSERT_EQ(s.tuning.apply(c), "");
+  EXPECT_EQ(c.protocol.poll_timeout_ns, 800'000'000);
+  EXPECT_EQ(c.protocol.completion_timeout_ns, 2'500'000'000);
+  const std::vector<std::string> args = s.tuning.firmware_args();
+  const std::vector<std::string> expected{"--poll-timeout-ms", "800", "--completion-timeout-s",
+                                          "2.5"};
+  EXPECT_EQ(args, expected);
+  tcss::firmware::ControlTuning bad;
+  ASSERT_TRUE(bad.parse_option("--poll-timeout-ms", "-1"));
+  tcss::firmware::ControlStageConfig c2;
+  EXPECT_NE(bad.apply(c2).find("poll timeout"), std::string::npos);
+  EXPECT_EQ(c2.protocol.poll_timeout_ns, 500'000'000);  // untouched on error
 }
 
 // GIVEN the default scenario's stop-only baseline, whose danger peaks at 2.92
