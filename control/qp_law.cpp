@@ -43,14 +43,14 @@ bool same_bits(const JointVec& a, const JointVec& b) noexcept {
 
 }  // namespace
 
-// A sum of finite numbers is finite unless it overflows, and a NaN or an infinity among them
-// makes it NaN or infinite: so a finite sum settles it, and only a non-finite one needs the
-// test element by element.
 void derive_arm_rates(QpArmInput& a) noexcept {
   a.xd_k.noalias() = a.J * a.qd_k;
   a.e_rot = orientation_error(a.R_ref, a.R_k);
 }
 
+// A sum of finite numbers is finite unless it overflows, and a NaN or an infinity among them
+// makes it NaN or infinite: so a finite sum settles it, and only a non-finite one needs the
+// test element by element.
 bool arm_input_finite(const QpArmInput& a) noexcept {
   const double sum = a.q_k.sum() + a.qd_k.sum() + a.x_k.sum() + a.J.sum() + a.R_k.sum() +
                      a.R_ref.sum() + a.Jdot_qd.sum() + a.x_ref.sum() + a.xd_ref.sum() +

@@ -240,7 +240,8 @@ void compute_reference_kinematics(const ArmModel& arm, const JointVec& q, const 
 /// Fills the kinematic parts of a QpLawInput from joint states: x_k and J at q_k, J̇q̇ in closed
 /// form at q_k (task_jacobian_rate), x_ref = x_task(q_ic), xd_ref = J(q_ic) q̇_ic,
 /// xdd_ref = J(q_ic) q̈_ic + J̇ q̇_ic (J̇ taken at q_k), and for the dual-arm skill T_rel, J_rel
-/// (6.7) and J̇_rel q̇. Leaves cs, rs, the return trajectories, the evasive velocities and
+/// (6.7) and J̇_rel q̇, and the derived xd_k = J q̇_k and e_rot = log(R_ref R_kᵀ)
+/// (derive_arm_rates). Leaves cs, rs, the return trajectories, the evasive velocities and
 /// T_rel_ref to the caller. Two forward kinematics per arm (the one at the reference may come
 /// from a ReferenceKinematics computed ahead).
 class QpInputBuilder {
@@ -281,6 +282,8 @@ class QpLaw {
   void reset() noexcept;
 
   /// One step of length dt_s for both arms. `in.rel.active` selects the dual-arm problem.
+  /// Reads each arm's derived xd_k and e_rot: an input made or changed without
+  /// QpInputBuilder::build needs derive_arm_rates() first.
   /// @rt_safe
   void step(const QpLawInput& in, double dt_s, QpLawOutput& out) noexcept;
 

@@ -53,9 +53,9 @@ inline bool read_file(const std::string& path, const char* what, std::string& te
   throw FieldError{where.begin.line, where.begin.column, std::move(sentence)};
 }
 
-/// Every key of `t` must be one of `allowed`; the error lists them.
-inline void check_keys(const toml::table& t, std::initializer_list<const char*> allowed,
-                       const std::string& what) {
+/// Every key of `t` must be one of `allowed` (a range of const char*); the error lists them.
+template <typename Keys>
+inline void check_keys_in(const toml::table& t, const Keys& allowed, const std::string& what) {
   for (auto&& [key, node] : t) {
     bool known = false;
     std::string list;
@@ -68,6 +68,11 @@ inline void check_keys(const toml::table& t, std::initializer_list<const char*> 
                              "; the keys allowed there are: " + list);
     }
   }
+}
+
+inline void check_keys(const toml::table& t, std::initializer_list<const char*> allowed,
+                       const std::string& what) {
+  check_keys_in(t, allowed, what);
 }
 
 /// A finite number (TOML integer or float).

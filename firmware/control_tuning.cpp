@@ -77,15 +77,19 @@ std::string ControlTuning::apply(ControlStageConfig& c) const {
       return "the null-space law's gain K must be more than 0";
     r.nullspace_K.setConstant(*nullspace_k);
   }
+  // Checked in whole nanoseconds, as the server counts them (a tiny value rounds to 0 ns).
   if (poll_timeout_ms) {
-    if (!(*poll_timeout_ms > 0.0 && *poll_timeout_ms <= 60000.0))
-      return "the protocol's poll timeout must be more than 0 and at most 60000 ms";
-    r.protocol.poll_timeout_ns = std::llround(*poll_timeout_ms * 1e6);
+    const double ns = *poll_timeout_ms * 1e6;
+    if (!(ns >= 1e6 && ns <= 6e10))
+      return "the protocol's poll timeout must be at least 1 ms and at most 60000 ms (the main "
+             "computer's routine polls every 100 ms, so below that it faults at once)";
+    r.protocol.poll_timeout_ns = std::llround(ns);
   }
   if (completion_timeout_s) {
-    if (!(*completion_timeout_s > 0.0 && *completion_timeout_s <= 3600.0))
-      return "the protocol's completion timeout must be more than 0 and at most 3600 s";
-    r.protocol.completion_timeout_ns = std::llround(*completion_timeout_s * 1e9);
+    const double ns = *completion_timeout_s * 1e9;
+    if (!(ns >= 1e6 && ns <= 3.6e12))
+      return "the protocol's completion timeout must be at least 0.001 s and at most 3600 s";
+    r.protocol.completion_timeout_ns = std::llround(ns);
   }
   c = r;
   return "";
@@ -125,6 +129,17 @@ bool ControlTuning::parse_option(const std::string& opt, const std::string& valu
     return true;
   }
   return false;
+}
+
+bool parse_qp_order(const std::string& text, control::QpOrder& out) noexcept {
+  if (text == "first") {
+    out = control::QpOrder::kFirstOrder;
+  } else if (text == "second") {
+    out = control::QpOrder::kSecondOrder;
+  } else {
+    return false;
+  }
+  return true;
 }
 
 }  // namespace tcss::firmware

@@ -31,9 +31,9 @@ struct ControlTuning {
   std::optional<double> impedance_m;         ///< eq. (3.10): virtual inertia, every joint, > 0
   std::optional<double> impedance_d;         ///< eq. (3.10): virtual damping, every joint, >= 0
   std::optional<double> nullspace_k;         ///< chapter 5 law: task gain, every row, > 0
-  // The protocol server's watchdogs (docs/protocol.md, section 4.5).
-  std::optional<double> poll_timeout_ms;       ///< no request for this long: fault, (0, 60000]
-  std::optional<double> completion_timeout_s;  ///< a transition's returns must end, (0, 3600]
+  // The protocol server's watchdogs (docs/protocol.md; thesis section 4.5).
+  std::optional<double> poll_timeout_ms;       ///< no request for this long: fault, [1, 60000]
+  std::optional<double> completion_timeout_s;  ///< a transition's returns must end, [0.001, 3600]
 
   [[nodiscard]] bool empty() const noexcept;
   /// Writes the set values into `c`. Returns "" or a sentence saying which value is out of
@@ -50,5 +50,8 @@ struct ControlTuning {
   /// Every tunable value, thresholds first (the order of the options and of the docs).
   [[nodiscard]] static const std::vector<TuningField>& fields();
 };
+
+/// "first" or "second" (tcss-firmware's and tcss-replay's --qp-order). False for anything else.
+[[nodiscard]] bool parse_qp_order(const std::string& text, control::QpOrder& out) noexcept;
 
 }  // namespace tcss::firmware

@@ -200,13 +200,8 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--qp-order") {
       const std::string v = value();
-      if (v == "first") {
-        cfg.control.qp_order = control::QpOrder::kFirstOrder;
-      } else if (v == "second") {
-        cfg.control.qp_order = control::QpOrder::kSecondOrder;
-      } else {
+      if (!firmware::parse_qp_order(v, cfg.control.qp_order))
         usage_error("--qp-order must be first or second, not '" + v + "'");
-      }
     } else if (a == "--danger-response") {
       const std::string v = value();
       if (v == "evade") {

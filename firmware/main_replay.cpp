@@ -105,7 +105,7 @@ int main(int argc, char** argv) {
   std::string robot_path;
   std::string cell_path;
   bool control_on = true;
-  bool law_given = false;  // any option of the control stage
+  bool control_option = false;  // --law or another option of the control stage
   firmware::ControlTuning tuning;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -177,7 +177,7 @@ int main(int argc, char** argv) {
       cell_path = value();
     } else if (a == "--law") {
       const std::string v = value();
-      law_given = true;
+      control_option = true;
       opt.control.response = firmware::DangerResponse::kEvade;
       if (v == "qp") {
         opt.control.law = firmware::LawKind::kQp;
@@ -194,21 +194,16 @@ int main(int argc, char** argv) {
       control_on = false;
     } else if (a == "--qp-order") {
       const std::string v = value();
-      law_given = true;
-      if (v == "first") {
-        opt.control.qp_order = control::QpOrder::kFirstOrder;
-      } else if (v == "second") {
-        opt.control.qp_order = control::QpOrder::kSecondOrder;
-      } else {
+      control_option = true;
+      if (!firmware::parse_qp_order(v, opt.control.qp_order))
         usage_error("--qp-order must be first or second, not '" + v + "'");
-      }
     } else if (a == "--limits") {
-      law_given = true;
+      control_option = true;
       const control::ModelLoadResult lr =
           firmware::load_skill_limits_file(value(), opt.control.limits);
       if (!lr.ok()) usage_error(lr.message());
     } else if (firmware::ControlTuning::is_option(a)) {
-      law_given = true;
+      control_option = true;
       try {
         (void)tuning.parse_option(a, value());
       } catch (const std::invalid_argument& e) {
@@ -253,19 +248,16 @@ int main(int argc, char** argv) {
   }
   if (realtime && !opt.outputs_path.empty()) usage_error("--outputs is for lockstep replays");
   const bool wired = !robot_path.empty() || !cell_path.empty();
-  if (realtime && (wired || law_given || !control_on)) {
+  if (realtime && (wired || control_option || !control_on)) {
     usage_error(
         "--robot, --cell, --no-control and the control stage's options (--law, --qp-order, "
         "--limits, the thresholds, gains and watchdogs) are for lockstep replays (in realtime "
         "mode the running tcss-firmware has its own)");
   }
-  if (!wired && (law_given || !control_on)) {
+  if (!wired && (control_option || !control_on)) {
     usage_error(
         "--no-control and the control stage's options (--law, --qp-order, --limits, the "
         "thresholds, gains and watchdogs) need the sensing phase: give --robot and/or --cell");
-  }
-  if (!control_on && law_given) {
-    usage_error("--no-control runs no control stage: its options (--law ...) do not apply");
   }
   if (wired) {
     // Init time, as tcss-firmware: the model placed in the cell; a bad file is bad input.

@@ -49,8 +49,8 @@ firmware::ControlStageConfig stage_config(const Scenario& s) {
   const ScenarioLaw law = s.law;
   firmware::ControlStageConfig c;
   c.limits = s.limits;
-  // [thresholds] and [gains] (checked when the file was read; a scenario built in code is
-  // checked here).
+  // [thresholds], [gains] and [protocol] (checked when the file was read; a scenario built in code
+  // is checked here).
   if (const std::string e = s.tuning.apply(c); !e.empty()) throw std::invalid_argument(e);
   c.law = law == ScenarioLaw::kNullSpace ? firmware::LawKind::kNullSpace : firmware::LawKind::kQp;
   if (law == ScenarioLaw::kOff) c.response = firmware::DangerResponse::kNone;

@@ -229,7 +229,7 @@ RunSummary run_realtime(const Scenario& s, const RealtimeOptions& opt, const std
                                 fw_trace.string(),
                                 "--quiet"};
   // What the scenario sets beyond the defaults goes to the firmware too: its one-sided limits
-  // (as a limits file beside the firmware's outputs) and its [thresholds] and [gains].
+  // (as a limits file beside the firmware's outputs) and its [thresholds], [gains] and [protocol].
   if (s.limits.count > 0) {
     const fs::path limits_file = fw_dir / "limits.toml";
     std::ofstream lf(limits_file);

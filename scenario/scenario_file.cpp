@@ -9,6 +9,8 @@
 #include <fstream>
 #include <initializer_list>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "drivers/ir_board/ir_board.hpp"
 
@@ -45,6 +47,7 @@ const char* to_string(ScenarioLaw law) noexcept {
 namespace {
 
 using control::toml_fields::check_keys;
+using control::toml_fields::check_keys_in;
 using control::toml_fields::fail;
 using control::toml_fields::number;
 
@@ -71,43 +74,33 @@ const toml::table& table(const toml::node& n, const char* name) {
   return *n.as_table();
 }
 
-/// [thresholds], [gains] and [protocol]: each value is checked where it stands; the order of the
-/// thresholds once the table is read (a partial override against the defaults).
+/// [thresholds], [gains] and [protocol], with the keys of ControlTuning::fields(): each gain
+/// and watchdog is checked where it stands; the order of the thresholds once their table is
+/// read (a partial override against the defaults).
 void parse_tuning(const toml::table& root, firmware::ControlTuning& out) {
   firmware::ControlTuning t;
   const firmware::ControlStageConfig defaults;
-  if (const toml::node* n = root.get("thresholds")) {
-    const toml::table& tt = table(*n, "thresholds");
-    check_keys(tt, {"cdf_low", "cdf_mid", "cdf_high", "hysteresis"}, "[thresholds]");
+  for (const std::string name : {"thresholds", "gains", "protocol"}) {
+    const toml::node* n = root.get(name);
+    if (n == nullptr) continue;
+    const toml::table& tt = table(*n, name.c_str());
+    std::vector<const char*> keys;
     for (const firmware::TuningField& f : firmware::ControlTuning::fields()) {
-      const toml::node* v = std::string(f.table) == "thresholds" ? tt.get(f.key) : nullptr;
-      if (v != nullptr) t.*f.member = number(*v, std::string("[thresholds] ") + f.key);
+      if (f.table == name) keys.push_back(f.key);
+    }
+    check_keys_in(tt, keys, "[" + name + "]");
+    const bool whole_table = name == "thresholds";
+    for (const firmware::TuningField& f : firmware::ControlTuning::fields()) {
+      const toml::node* v = f.table == name ? tt.get(f.key) : nullptr;
+      if (v == nullptr) continue;
+      t.*f.member = number(*v, "[" + name + "] " + f.key);
+      firmware::ControlStageConfig c = defaults;
+      if (const std::string e = t.apply(c); !whole_table && !e.empty())
+        fail(v->source(), "[" + name + "] " + e);
     }
     firmware::ControlStageConfig c = defaults;
-    if (const std::string e = t.apply(c); !e.empty()) fail(tt.source(), "[thresholds]: " + e);
-  }
-  if (const toml::node* n = root.get("gains")) {
-    const toml::table& gt = table(*n, "gains");
-    check_keys(gt, {"k1", "obstacle_memory_ms", "impedance_m", "impedance_d", "nullspace_k"},
-               "[gains]");
-    for (const firmware::TuningField& f : firmware::ControlTuning::fields()) {
-      const toml::node* v = std::string(f.table) == "gains" ? gt.get(f.key) : nullptr;
-      if (v == nullptr) continue;
-      t.*f.member = number(*v, std::string("[gains] ") + f.key);
-      firmware::ControlStageConfig c = defaults;
-      if (const std::string e = t.apply(c); !e.empty()) fail(v->source(), "[gains] " + e);
-    }
-  }
-  if (const toml::node* n = root.get("protocol")) {
-    const toml::table& pt = table(*n, "protocol");
-    check_keys(pt, {"poll_timeout_ms", "completion_timeout_s"}, "[protocol]");
-    for (const firmware::TuningField& f : firmware::ControlTuning::fields()) {
-      const toml::node* v = std::string(f.table) == "protocol" ? pt.get(f.key) : nullptr;
-      if (v == nullptr) continue;
-      t.*f.member = number(*v, std::string("[protocol] ") + f.key);
-      firmware::ControlStageConfig c = defaults;
-      if (const std::string e = t.apply(c); !e.empty()) fail(v->source(), "[protocol] " + e);
-    }
+    if (const std::string e = t.apply(c); whole_table && !e.empty())
+      fail(tt.source(), "[" + name + "]: " + e);
   }
   out = t;
 }

@@ -9,7 +9,7 @@
 #   2. The blind-hole scenario's one-sided limit, written as a limits file, replays
 #      identically with --limits and differs without it.
 #   3. Out-of-range values, an unknown QP order, a missing limits file and control options
-#      without a control stage are bad input (exit 2) with a sentence that names the option.
+#      without --robot/--cell are bad input (exit 2) with a sentence that names the problem.
 # Usage: replay_config_test.sh SRC_DIR BUILD_DIR
 set -euo pipefail
 SRC=$1
@@ -69,8 +69,19 @@ assert c["identical"] > 1000 and c["differing"] == 0 and c["missing"] == 0 and c
 print("replay_config_test: tuned scenario, %d outputs identical" % c["identical"])
 PY
 replay 1 "$LOG"
-replay 1 "$LOG" --cdf-high 2.5 --obstacle-memory-ms 80
-echo "replay_config_test: without the thresholds and gains the tuned run's outputs differ"
+replay 1 "$LOG" --cdf-high 2.5 --obstacle-memory-ms 80 --poll-timeout-ms 800
+# The watchdogs and the QP order reach the replayed firmware: a poll timeout shorter than the
+# main computer's 100 ms poll period faults at once, and the first-order QP makes other set
+# points.
+replay 1 "$LOG" "${TUNED[@]}" --poll-timeout-ms 50
+/usr/bin/python3 - "$OUT/r.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["result"] == "differs", r["result"]
+PY
+replay 1 "$LOG" "${TUNED[@]}" --qp-order first
+echo "replay_config_test: without the thresholds and gains, with a 50 ms poll timeout or the" \
+  "first-order QP the tuned run's outputs differ"
 
 # 2. The blind-hole scenario's one-sided limit: its [[limit]] table is a limits file.
 sed -e "s|\"\.\./|\"$SRC/|g" "$SRC/scenarios/assembly_blind_hole.toml" >"$OUT/hole.toml"
@@ -94,14 +105,14 @@ bad() {
     exit 1
   }
 }
-bad "poll timeout must be more than 0" --poll-timeout-ms 0
+bad "poll timeout must be at least 1 ms" --poll-timeout-ms 0
+bad "poll timeout must be at least 1 ms" --poll-timeout-ms 1e-7
 bad "completion timeout" --completion-timeout-s 4000
 bad "k1 must be in" --k1 1.5
 bad "cdf_low < cdf_mid < cdf_high" --cdf-high 0.5
 bad "needs a number" --hysteresis much
 bad "qp-order must be first or second" --qp-order third
 bad "missing.toml" --limits "$OUT/missing.toml"
-bad "no-control runs no control stage" --no-control --k1 0.3
 set +e
 "$REPLAY" --k1 0.3 "$LOG" >/dev/null 2>"$OUT/err.txt"
 rc=$?
@@ -116,7 +127,7 @@ set +e
 "$BUILD/bin/tcss-firmware" --transport sim --poll-timeout-ms -3 >/dev/null 2>"$OUT/err.txt"
 rc=$?
 set -e
-test "$rc" -eq 2 && grep -q "poll timeout must be more than 0" "$OUT/err.txt" || {
+test "$rc" -eq 2 && grep -q "poll timeout must be at least 1 ms" "$OUT/err.txt" || {
   echo "tcss-firmware --poll-timeout-ms -3: exit $rc"
   cat "$OUT/err.txt"
   exit 1

@@ -71,6 +71,7 @@ assert fw["gains"]["k1"] == 0.25 and fw["gains"]["obstacle_memory_ms"] == 50, fw
 assert fw["skill_limits"] == 1, fw
 assert fw["protocol"]["poll_timeout_ms"] == 900, fw["protocol"]
 assert fw["protocol"]["completion_timeout_s"] == 10, fw["protocol"]
+assert (fw["law"], fw["qp_order"], fw["danger_response"]) == ("qp", "second", "evade"), fw
 assert json.load(open(sys.argv[2]))["thresholds"]["cdf_high"] == 2.5
 PY
 # ... and tcss-firmware itself refuses thresholds out of order

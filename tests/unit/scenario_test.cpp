@@ -555,7 +555,7 @@ INSTANTIATE_TEST_SUITE_P(
                       BadCase{kGainRange.c_str(), 9, "k1 must be in [0, 1]"},
                       BadCase{kGainKey.c_str(), 8, "unknown key 'kp' in [gains]"},
                       BadCase{kGainNumber.c_str(), 8, "nullspace_k must be a number"},
-                      BadCase{kPollRange.c_str(), 8, "poll timeout must be more than 0"},
+                      BadCase{kPollRange.c_str(), 8, "poll timeout must be at least 1 ms"},
                       BadCase{kCompletionRange.c_str(), 8, "at most 3600 s"},
                       BadCase{kProtocolKey.c_str(), 8, "unknown key 'poll_ms' in [protocol]"},
                       BadCase{kSyntax.c_str(), 7, "not valid TOML"},
