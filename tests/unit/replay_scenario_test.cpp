@@ -8,6 +8,8 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "firmware/replay.hpp"
@@ -89,6 +91,41 @@ TEST_F(ReplayScenario, ThePassThroughFirmwareDiffers) {
       << err;
   EXPECT_EQ(rep.firmware, "pass-through");
   EXPECT_GT(rep.total.missing + rep.total.differing, 0u);
+}
+
+// GIVEN the checked-in golden master of the QP law (tests/golden/README.md): the first 8.5 s
+//       of the default scenario, up to the operator's approach while both arms carry the tray
+// WHEN it is replayed with the scenario's sensing and QP control stage
+// THEN every recorded output comes out again, and the produced outputs equal the checked-in
+//      expected outputs byte for byte (a change of the law's numbers shows up here)
+TEST(ReplayGolden, QpTrayEvasionReplaysIdentically) {
+  scenario::Scenario s;
+  const auto r =
+      scenario::load_scenario_file(std::string(TCSS_SOURCE_DIR) + "/scenarios/default.toml", s);
+  ASSERT_TRUE(r.ok()) << r.message();
+  ReplayOptions opt = scenario_options(s, true, true);
+  const std::string dir = std::string(TCSS_SOURCE_DIR) + "/tests/golden/";
+  std::filesystem::create_directories(out_dir("golden"));
+  opt.outputs_path = out_dir("golden") + "/outputs.log";
+  ReplayReport rep;
+  std::string err;
+  const int rc = replay_lockstep(dir + "qp_tray_evasion.log", opt, rep, err);
+  ASSERT_EQ(rc, kReplayIdentical) << err << replay_text(rep);
+  EXPECT_EQ(rep.firmware, "sensing, control qp (evade)");
+  EXPECT_EQ(rep.ticks, 2125u);
+  EXPECT_EQ(rep.total.identical, 4424u);
+  EXPECT_GT(rep.recorded_per_bus[1], 100u);  // protocol answers: the skills ran
+  EXPECT_EQ(rep.firmware_faults, 0u);
+  const auto slurp = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  const std::string produced = slurp(opt.outputs_path);
+  EXPECT_FALSE(produced.empty());
+  EXPECT_TRUE(produced == slurp(dir + "qp_tray_evasion.outputs.log"))
+      << "the produced outputs differ from tests/golden/qp_tray_evasion.outputs.log";
+  std::error_code ec;
+  std::filesystem::remove_all(out_dir("golden"), ec);
 }
 
 }  // namespace
