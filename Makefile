@@ -7,9 +7,10 @@ DURATION_S ?= 10
 SCENARIO   ?= scenarios/default.toml
 MODE       ?= realtime
 CTEST_ARGS ?=
-# Tests of code shared between threads, run under ThreadSanitizer by `make tsan`, plus the
+# Tests of code shared between threads, run under ThreadSanitizer by `make tsan` (the replay's
+# reading thread and the part of each tick it computes ahead: Replay, ReplayGolden), plus the
 # three-process integration (the firmware's rx, control, telemetry and log-writer threads).
-TSAN_TESTS = ^(SpscRing|SimBus|LogWriter|NoHeap)\.
+TSAN_TESTS = ^(SpscRing|SimBus|LogWriter|NoHeap|Replay|ReplayGolden)\.
 
 SOURCES = $(shell git ls-files '*.cpp' '*.hpp' 2>/dev/null || find control hal drivers firmware sim-bus tests -name '*.[ch]pp')
 

@@ -113,23 +113,23 @@ bad "cdf_low < cdf_mid < cdf_high" --cdf-high 0.5
 bad "needs a number" --hysteresis much
 bad "qp-order must be first or second" --qp-order third
 bad "missing.toml" --limits "$OUT/missing.toml"
-set +e
-"$REPLAY" --k1 0.3 "$LOG" >/dev/null 2>"$OUT/err.txt"
-rc=$?
-set -e
-test "$rc" -eq 2 && grep -q "need the sensing phase" "$OUT/err.txt" || {
-  echo "a control option without --robot/--cell: exit $rc"
-  cat "$OUT/err.txt"
-  exit 1
+# refused EXPECT CMD...: CMD exits 2 and says EXPECT on stderr.
+refused() {
+  local expect=$1
+  shift
+  set +e
+  "$@" >/dev/null 2>"$OUT/err.txt"
+  local rc=$?
+  set -e
+  test "$rc" -eq 2 && grep -q -- "$expect" "$OUT/err.txt" || {
+    echo "$*: exit status $rc, wanted 2 with '$expect'"
+    cat "$OUT/err.txt"
+    exit 1
+  }
 }
-# tcss-firmware checks the same values before it opens a bus.
-set +e
-"$BUILD/bin/tcss-firmware" --transport sim --poll-timeout-ms -3 >/dev/null 2>"$OUT/err.txt"
-rc=$?
-set -e
-test "$rc" -eq 2 && grep -q "poll timeout must be at least 1 ms" "$OUT/err.txt" || {
-  echo "tcss-firmware --poll-timeout-ms -3: exit $rc"
-  cat "$OUT/err.txt"
-  exit 1
-}
+# A control option without --robot/--cell, and tcss-firmware checks the same values before it
+# opens a bus.
+refused "need the sensing phase" "$REPLAY" --k1 0.3 "$LOG"
+refused "poll timeout must be at least 1 ms" "$BUILD/bin/tcss-firmware" --transport sim \
+  --poll-timeout-ms -3
 echo "replay_config_test: bad values are refused with a sentence"
