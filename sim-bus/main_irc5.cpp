@@ -310,12 +310,15 @@ int main(int argc, char** argv) {
   hal::PeriodicTimer timer(clock, 4'000'000, 1'000'000, 3);
   timer.start(clock.now_ns() + static_cast<std::int64_t>(o.start_delay_s * 1e9));
   const auto duration_ticks = static_cast<std::int64_t>(duration_s / sim::kMotionTickS);
-  while (!sim::g_peer_stop.load() && rt.state() == sim::RunState::kRunning &&
-         rt.tick_index() < max_ticks && (duration_ticks == 0 || rt.tick_index() < duration_ticks)) {
+  const auto more_ticks = [&] {
+    return rt.state() == sim::RunState::kRunning && rt.tick_index() < max_ticks &&
+           (duration_ticks == 0 || rt.tick_index() < duration_ticks);
+  };
+  while (!sim::g_peer_stop.load() && more_ticks()) {
     const hal::TickInfo t = timer.wait_next();
-    // Logical ticks: a late wake-up catches up tick by tick (every set point is sent).
-    while (rt.tick_index() <= static_cast<std::int64_t>(t.index) &&
-           rt.state() == sim::RunState::kRunning) {
+    // Logical ticks: a late wake-up catches up tick by tick (every set point is sent), but not
+    // past the duration: a stall near the end sends no tick beyond it.
+    while (rt.tick_index() <= static_cast<std::int64_t>(t.index) && more_ticks()) {
       const auto seq = static_cast<std::uint32_t>(rt.tick_index());
       (void)rt.tick();
       for (int arm = 0; arm < 2; ++arm) {
