@@ -80,10 +80,14 @@ cppcheck: configure
 	  $(filter %.cpp,$(filter control/% hal/% drivers/% firmware/% sim-bus/%,$(SOURCES))) \
 	  && echo "cppcheck: clean"
 
+# Every test but the VM's and scenario_realtime_test: that one's simulated world (the IR beams,
+# the emulated IRC5) must keep the 4 ms period in real time, which its Debug ASan build cannot
+# on a 2-core VM (about 1100 late wake-ups in 20 s, then controller_lost); the same firmware
+# and world run under ASan in lockstep in scenario_test and the other real-time runs here.
 asan:
 	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DTCSS_SANITIZE=address
 	cmake --build build-asan -j $(JOBS)
-	cd build-asan && ctest --output-on-failure -j $(JOBS) -LE vcan $(CTEST_ARGS)
+	cd build-asan && ctest --output-on-failure -j $(JOBS) -LE vcan -E '^scenario_realtime_test$$' $(CTEST_ARGS)
 
 tsan:
 	cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=Debug -DTCSS_SANITIZE=thread
