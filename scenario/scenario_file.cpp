@@ -94,13 +94,14 @@ void parse_tuning(const toml::table& root, firmware::ControlTuning& out) {
       const toml::node* v = f.table == name ? tt.get(f.key) : nullptr;
       if (v == nullptr) continue;
       t.*f.member = number(*v, "[" + name + "] " + f.key);
+      if (whole_table) continue;
       firmware::ControlStageConfig c = defaults;
-      if (const std::string e = t.apply(c); !whole_table && !e.empty())
-        fail(v->source(), "[" + name + "] " + e);
+      if (const std::string e = t.apply(c); !e.empty()) fail(v->source(), "[" + name + "] " + e);
     }
-    firmware::ControlStageConfig c = defaults;
-    if (const std::string e = t.apply(c); whole_table && !e.empty())
-      fail(tt.source(), "[" + name + "]: " + e);
+    if (whole_table) {
+      firmware::ControlStageConfig c = defaults;
+      if (const std::string e = t.apply(c); !e.empty()) fail(tt.source(), "[" + name + "]: " + e);
+    }
   }
   out = t;
 }
